@@ -64,6 +64,12 @@ STEP_DIAGNOSTICS = {
     "kinetic_energy": ("J m-1", "kinetic energy of the fluid per unit depth"),
     "max_speed": ("m s-1", "largest fluid particle speed"),
     "wall_guard_moves": ("1", "fluid particles the wall safety net moved off a wall face in the step"),
+    # thermal runs (heat_conduction on)
+    "thermal_energy": ("J m-1", "sensible + latent energy of the conducting particles (enthalpy sum, 0 at the solidus)"),
+    "wall_heat_fixed": ("J m-1", "heat conducted in through fixed-temperature walls since t = 0"),
+    "wall_heat_insulated": ("J m-1", "heat conducted in through insulated walls since t = 0 (ideally 0)"),
+    "energy_imbalance": ("1", "|E(t) - E(0) - wall heat| / max(|wall heat|, |E(t) - E(0)|)"),
+    "thermal_substeps": ("1", "explicit conduction sub-steps in the step"),
 }
 
 

@@ -14,7 +14,7 @@ Sections (``*`` = required):
 ``[geometry]``     wall_layers ("auto" = enough for full kernel support);
                    ``[[geometry.fluid]]`` blocks, ``[[geometry.tank]]`` open
                    boxes of walls, ``[[geometry.wall]]`` solid wall blocks
-``[physics]*``     modules*, gravity, gravity_ramp_time
+``[physics]*``     modules*, gravity, gravity_ramp_time, mushy_interval, latent_heat_density
 ``[numerics]*``    spacing | resolution (+ resolution_length), h_factor,
                    kernel_support, dt, density_tolerance, surface_threshold
 ``[time]*``        end*, output_interval*
@@ -23,6 +23,14 @@ Sections (``*`` = required):
 ``[[gates]]``      metric*, max and/or min, why*  (fails when metric > max or < min)
 ``[sweep]``        key = [values...]: one run per value; the key names a
                    parameter or ``resolution``; several keys give the product
+
+Thermal cases (``heat_conduction`` in ``[physics] modules``): every
+``[[geometry.fluid]]`` block needs its initial ``temperature`` [K]; every
+``[[geometry.tank]]`` and ``[[geometry.wall]]`` needs ``thermal = "fixed"``
+(with ``temperature`` [K], held for the whole run) or ``"insulated"`` (no
+temperature).  Without heat these keys are refused.  ``solidification`` needs
+``heat_conduction`` and materials with latent_heat, freezing_point,
+solid_density, solid_specific_heat and solid_conductivity.
 """
 from __future__ import annotations
 
@@ -64,6 +72,11 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "gravity": Key(NUMBER, "gravitational acceleration [m s-2], pointing along -y", default=9.81, minimum=0.0),
         "gravity_ramp_time": Key(NUMBER, "gravity ramped in smoothly over this time [s] (Adami et al. 2012)",
                                  default=0.0, minimum=0.0),
+        "mushy_interval": Key(NUMBER, "solidification: width [K] of the freezing interval centred on the freezing "
+                              "point (default 0: an isothermal plateau)", minimum=0.0),
+        "latent_heat_density": Key(STRING, "solidification: density of a frozen particle's latent and sensible "
+                                   "heat: 'solid' (rho_s per unit volume, the Neumann problem; default) or "
+                                   "'particle' (per unit of the particle's mass)", choices=("solid", "particle")),
     },
     "numerics": {
         "spacing": Key(NUMBER, "initial particle spacing d [m]", exclusive_minimum=0.0),
@@ -99,16 +112,23 @@ GEOMETRY_ITEMS: dict[str, dict[str, Key]] = {
         "material": Key(STRING, "material name from benchmarks/materials.toml", required=True),
         "origin": Key(VECTOR2, "lower-left corner [m]", required=True),
         "size": Key(VECTOR2, "width and height [m]", required=True),
+        "temperature": Key(NUMBER, "initial temperature [K] (thermal cases)", exclusive_minimum=0.0),
     },
     "tank": {
         "name": Key(STRING, "label", default="tank"),
         "origin": Key(VECTOR2, "inner lower-left corner [m]", required=True),
         "size": Key(VECTOR2, "inner width and wall height [m]", required=True),
+        "thermal": Key(STRING, "thermal boundary (thermal cases): 'fixed' temperature or 'insulated'",
+                       choices=("fixed", "insulated")),
+        "temperature": Key(NUMBER, "wall temperature [K] held fixed (with thermal = 'fixed')", exclusive_minimum=0.0),
     },
     "wall": {
         "name": Key(STRING, "label", default="wall"),
         "origin": Key(VECTOR2, "lower-left corner of the solid block [m]", required=True),
         "size": Key(VECTOR2, "width and height of the solid block [m]", required=True),
+        "thermal": Key(STRING, "thermal boundary (thermal cases): 'fixed' temperature or 'insulated'",
+                       choices=("fixed", "insulated")),
+        "temperature": Key(NUMBER, "wall temperature [K] held fixed (with thermal = 'fixed')", exclusive_minimum=0.0),
     },
 }
 
@@ -118,6 +138,10 @@ GATE_KEYS: dict[str, Key] = {
     "min": Key(NUMBER, "the result fails when the metric is below this"),
     "why": Key(STRING, "the bound's justification", required=True),
 }
+
+THERMAL_PROPERTIES = ("conductivity", "specific_heat")
+SOLIDIFICATION_PROPERTIES = ("latent_heat", "freezing_point", "solid_density", "solid_specific_heat",
+                             "solid_conductivity")
 
 REQUIRED_SECTIONS = ("case", "physics", "numerics", "time")
 FREE_SECTIONS = ("parameters", "metrics", "backend", "sweep")  # contents checked elsewhere

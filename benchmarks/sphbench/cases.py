@@ -181,6 +181,7 @@ def validate(raw: dict, file: str) -> None:
     from . import materials
     for i, block in enumerate(geo["fluid"]):
         materials.get(block["material"], where=f"{file}: [[geometry.fluid]] #{i + 1} material: ")
+    _validate_thermal(c, raw, geo)
     reference = raw["case"].get("reference", "")
     if reference:
         from . import metrics as metric_modules
@@ -195,6 +196,46 @@ def validate(raw: dict, file: str) -> None:
                        f"allowed: {', '.join(allowed) or 'none'}")
     elif raw.get("metrics"):
         c.fail("[metrics]", "needs [case] reference (the metric module that reads it)")
+
+
+def _validate_thermal(c: _Checker, raw: dict, geo: dict) -> None:
+    """Thermal keys only with heat on, and then all of them (see case_schema)."""
+    from . import materials
+    modules = raw["physics"].get("modules", [])
+    heat = "heat_conduction" in modules
+    solid = "solidification" in modules
+    if solid and not heat:
+        c.fail("[physics] modules", "'solidification' needs 'heat_conduction' (a phase change is driven by conduction)")
+    for key in ("mushy_interval", "latent_heat_density"):
+        if key in raw["physics"] and not solid:
+            c.fail(f"[physics] {key}", "only used when [physics] modules includes 'solidification'")
+    for kind in ("fluid", "tank", "wall"):
+        for i, item in enumerate(geo.get(kind, [])):
+            where = f"[[geometry.{kind}]] #{i + 1}"
+            if not heat:
+                for key in ("temperature", "thermal"):
+                    if key in item:
+                        c.fail(f"{where} {key}", "only used when [physics] modules includes 'heat_conduction'")
+                continue
+            if kind == "fluid":
+                if "temperature" not in item:
+                    c.fail(where, "missing key 'temperature' (initial temperature [K]; needed with heat_conduction)")
+                continue
+            if "thermal" not in item:
+                c.fail(where, "missing key 'thermal' ('fixed' or 'insulated'; needed with heat_conduction)")
+            if item["thermal"] == "fixed" and "temperature" not in item:
+                c.fail(where, "thermal = 'fixed' needs 'temperature' (the wall temperature [K])")
+            if item["thermal"] == "insulated" and "temperature" in item:
+                c.fail(f"{where} temperature", "an insulated wall has no temperature; remove it or use thermal = 'fixed'")
+    if heat:
+        needed = S.THERMAL_PROPERTIES + (S.SOLIDIFICATION_PROPERTIES if solid else ())
+        for i, block in enumerate(geo["fluid"]):
+            m = materials.get(block["material"])
+            missing = [p for p in needed if getattr(m, p) is None]
+            if missing:
+                c.fail(f"[[geometry.fluid]] #{i + 1} material", f"material '{m.name}' lacks {', '.join(missing)} "
+                       f"(needed by {'solidification' if solid else 'heat_conduction'}); "
+                       f"add them to {materials.LIBRARY.name}")
 
 
 # ---------------------------------------------------------------- the case
@@ -363,6 +404,10 @@ class Case:
                 r = {}
                 for k, spec in schema.items():
                     v = item.get(k, spec.default)
+                    if v is None:
+                        continue
+                    if spec.kind == S.NUMBER:
+                        v = num(f"{where} {k}", v, spec)
                     if spec.kind == S.VECTOR2:
                         v = [num(f"{where} {k}", x) for x in v]
                         if k == "size" and not all(x > 0 for x in v):

@@ -10,6 +10,9 @@
   interior particle's summation density is exactly rho0 (the lattice sum of
   the M4 kernel differs from 1 by a fraction of a per cent).  Wall particles
   take the density and mass of the (first) fluid.
+* Thermal cases: ``Scene.temperature`` holds each fluid block's initial
+  temperature and each fixed wall's temperature (NaN on insulated walls);
+  ``Scene.wall_thermal`` is 1 on fixed-temperature wall particles, 0 elsewhere.
 """
 from __future__ import annotations
 
@@ -71,7 +74,7 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     layers = math.ceil(support / d - 1e-9) if geo["wall_layers"] == "auto" else int(geo["wall_layers"])
 
     mats = []
-    positions, kinds, mat_index = [], [], []
+    positions, kinds, mat_index, temps, fixed = [], [], [], [], []
     for i, block in enumerate(geo["fluid"]):
         m = materials.get(block["material"], where=f"{file}: [[geometry.fluid]] #{i + 1} material: ")
         if m not in mats:
@@ -80,6 +83,8 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
         positions.append(pts)
         kinds.append(np.full(len(pts), FLUID, np.int8))
         mat_index.append(np.full(len(pts), mats.index(m), np.int32))
+        temps.append(np.full(len(pts), block.get("temperature", np.nan)))
+        fixed.append(np.zeros(len(pts), np.int8))
     faces = []
     for tank in geo.get("tank", []):
         pts = _tank(tank["origin"], tank["size"], d, layers)
@@ -87,12 +92,16 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
         kinds.append(np.full(len(pts), WALL, np.int8))
         mat_index.append(np.zeros(len(pts), np.int32))
         faces.extend(_tank_faces(tank["name"], tank["origin"], tank["size"]))
+        temps.append(np.full(len(pts), tank.get("temperature", np.nan)))
+        fixed.append(np.full(len(pts), int(tank.get("thermal") == "fixed"), np.int8))
     for wall in geo.get("wall", []):
         pts = _lattice(wall["origin"], wall["size"], d)
         positions.append(pts)
         kinds.append(np.full(len(pts), WALL, np.int8))
         mat_index.append(np.zeros(len(pts), np.int32))
         faces.extend(_block_faces(wall["name"], wall["origin"], wall["size"]))
+        temps.append(np.full(len(pts), wall.get("temperature", np.nan)))
+        fixed.append(np.full(len(pts), int(wall.get("thermal") == "fixed"), np.int8))
     pos = np.concatenate(positions)
     kind = np.concatenate(kinds)
     mat = np.concatenate(mat_index)
@@ -120,10 +129,16 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     numerics = dict(num)
     numerics["gravity_ramp_time"] = float(run.physics.get("gravity_ramp_time", 0.0))
     numerics["wall_layers"] = layers
+    heat = "heat_conduction" in run.physics["modules"]
+    if "solidification" in run.physics["modules"]:
+        numerics["mushy_interval"] = float(run.physics.get("mushy_interval", 0.0))
+        numerics["latent_heat_density"] = run.physics.get("latent_heat_density", "solid")
     return Scene(
         case=run.run_id, position=pos, velocity=np.zeros_like(pos), mass=mass, kind=kind,
         material=mat, materials=tuple(mats), physics=frozenset(run.physics["modules"]),
         gravity=(0.0, -g), spacing=d, end_time=float(run.time["end"]), output_times=out_times,
         numerics=numerics, backend_options=dict(backend_options or {}), walls=tuple(faces),
         bounds=tuple(float(b) for b in bounds),
+        temperature=np.concatenate(temps) if heat else None,
+        wall_thermal=np.concatenate(fixed) if heat else None,
     )

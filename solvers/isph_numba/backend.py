@@ -20,7 +20,7 @@ from ..common.neighbours import build_neighbour_list, cell_order
 from ..common.walls import extrapolate_wall_pressure
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene,
                          SimulationBlowUp)
-from . import stepper
+from . import stepper, thermal
 from .variants import VARIANTS, resolve_variant
 
 VERSION = "0.1.0"
@@ -38,7 +38,7 @@ class ISPHNumba(Backend):
     name = "isph-numba"
     version = VERSION
     description = "Seed method: density homogenisation ISPH (Okaji 2002 / Agawa et al.), numba"
-    supports = frozenset({"gravity", "viscosity", "free_surface"})
+    supports = frozenset({"gravity", "viscosity", "free_surface", "heat_conduction", "solidification"})
     options = {
         "variant": ("default", f"preset of the options below: {', '.join(VARIANTS)}"),
         "correction": (None, "'one-sided' (compression only) or 'two-sided' density correction"),
@@ -57,6 +57,11 @@ class ISPHNumba(Backend):
         "max_correction_iterations": (500, "iteration cap; reaching it stops the run with a diagnostic"),
         "time_integrator": ("jameson-rk4", "explicit terms: 'jameson-rk4' (seed) or 'euler'"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings"),
+        "conduction_form": ("kirchhoff", "heat conduction sum: 'kirchhoff' (default), 'harmonic' (Cleary & Monaghan 1999) "
+                            "or 'seed' (seed eq. 3 literally)"),
+        "thermal_wall": ("mirror", "fixed-temperature wall particles: 'mirror' (2 T_w - T of the particle at "
+                         "their mirror point) or 'constant' (T_w)"),
+        "thermal_dt_factor": (0.1, "C of the explicit conduction limit dt <= C rho c h_k^2 / k (sub-steps if needed)"),
     }
 
     def resolved_options(self, scene: Scene) -> dict:
@@ -72,7 +77,10 @@ class ISPHNumba(Backend):
         _check_choice(opts, "time_integrator", ("jameson-rk4", "euler"))
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
+        _check_choice(opts, "conduction_form", tuple(thermal.FORMS))
+        _check_choice(opts, "thermal_wall", tuple(thermal.WALL_MODES))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
+                                ("thermal_dt_factor", 0.0, True),
                                 ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > lo if strict else v >= lo):
@@ -98,6 +106,9 @@ class ISPHNumba(Backend):
         tol = float(num["density_tolerance"])
         thr = float(num.get("surface_threshold", 0.15)) * d
         ramp = float(num.get("gravity_ramp_time", 0.0))
+        heat = "heat_conduction" in scene.physics
+        if heat and thermal.is_static(scene):
+            return thermal.run_static(scene, opts, hk, progress)
 
         # particle state, sorted by cell for memory locality; `order` maps back
         order = cell_order(np.ascontiguousarray(scene.position, dtype=np.float64), 2.0 * hk + skin)
@@ -135,6 +146,9 @@ class ISPHNumba(Backend):
         n_steps_est = out_steps[-1] + 1
         diag = {k: np.zeros(n_steps_est) for k in ("time", "dt", "iter", "err", "ke", "vmax", "guard")}
         frames: dict[str, list] = {k: [] for k in ("x", "y", "u", "v", "p", "rho", "is_surface")}
+        heat_model = thermal.Thermal(scene, order, pos, kind, mass, rho, hk, opts) if heat else None
+        if heat_model is not None:
+            frames.update(temperature=[], liquid_fraction=[])
         frame_times: list[float] = []
         wall_p = np.zeros(len(pos))
         smooth_p = np.zeros(len(pos))
@@ -161,6 +175,9 @@ class ISPHNumba(Backend):
             frames["p"].append(wall_p[inv].copy())
             frames["rho"].append(rho[inv].copy())
             frames["is_surface"].append(surf[inv].astype(np.int8))
+            if heat_model is not None:
+                for key, val in heat_model.frame(inv).items():
+                    frames[key].append(val)
 
         k = 0
         rebuilds = 0
@@ -169,8 +186,9 @@ class ISPHNumba(Backend):
             take_frame(0.0)
             out_steps = out_steps[1:]
         status = stepper.STATUS_OK
-        for k_out in out_steps:
-            status, k, start, index, nr = stepper.advance(
+
+        def advance(k, k_out, start, index):
+            return stepper.advance(
                 pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_ref, start, index,
                 k, k_out, dt, gx, gy, ramp, hk, skin, alpha, tol,
                 int(opts["min_correction_iterations"]), int(opts["max_correction_iterations"]),
@@ -181,6 +199,13 @@ class ISPHNumba(Backend):
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"])
+
+        for k_out in out_steps:
+            if heat_model is None:
+                status, k, start, index, nr = advance(k, k_out, start, index)
+            else:   # one flow step, then one thermal step (seed Fig. 1)
+                status, k, start, index, nr = heat_model.advance_coupled(
+                    advance, k, k_out, start, index, dt, pos, vel, kind, pos_ref, 2.0 * hk + skin)
             rebuilds += nr
             t = k * dt
             take_frame(t)
@@ -190,6 +215,9 @@ class ISPHNumba(Backend):
                 break
         wall_time = time.perf_counter() - wall0
         out = self._output(frame_times, frames, diag, k)
+        if heat_model is not None:
+            out.diagnostics.update(heat_model.diagnostics(k))
+            out.info.update(heat_model.info(dt))
         n = len(pos)
         nfluid = int(np.count_nonzero(kind == FLUID))
         vmax_run = float(diag["vmax"][:k].max()) if k else 0.0

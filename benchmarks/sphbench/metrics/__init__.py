@@ -11,6 +11,7 @@ from importlib import import_module
 REFERENCES = {
     "hydrostatic": "sphbench.metrics.hydrostatic",
     "dam_break": "sphbench.metrics.dam_break",
+    "stefan": "sphbench.metrics.stefan",
 }
 
 

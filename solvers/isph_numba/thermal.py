@@ -455,7 +455,7 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
     n = len(pos)
     diag = th.diagnostics()
     diag["dt"] = np.full(k, dt)
-    info = {"steps": k, "solver_wall_time_s": wall_time, "thermal_only_path": 1,
+    info = {"steps": k, "solver_wall_time_s": wall_time, "thermal_only_path": 1, "mean_correction_iterations": 0.0,
             "particle_steps_per_s": n * k / wall_time if wall_time > 0 else float("nan"),
             "neighbour_rebuilds": 0, "kernel_scale_m": hk, "support_radius_m": 2 * hk,
             "binding_dt_criterion": "thermal", **th.info(dt),

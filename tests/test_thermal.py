@@ -298,7 +298,7 @@ def _stefan_error(tmp_path, old, new):
     ('modules = ["heat_conduction", "solidification"]', 'modules = ["heat_conduction", "solidification"]\n'
      'mushy_interval = -1.0', "{path}: [physics] mushy_interval: must be >= 0, got -1"),
     ('T_w = 263.15 ', 'T_w = -10.0 ',
-     "{path}: [[geometry.wall]] #1 temperature: must be > 0, got -10"),
+     "{path}: [[geometry.wall]] #1 temperature: must be >= 0, got -10"),
 ])
 def test_thermal_case_errors_name_file_key_and_what_is_allowed(tmp_path, old, new, message):
     assert _stefan_error(tmp_path, old, new) == message
@@ -325,3 +325,52 @@ def test_heat_needs_thermal_material_properties(tmp_path, monkeypatch):
     assert msg == ("{path}: [[geometry.fluid]] #1 material: material 'dry' lacks conductivity, specific_heat, "
                    "latent_heat, freezing_point, solid_density, solid_specific_heat, solid_conductivity "
                    "(needed by solidification); add them to materials.toml")
+
+
+def test_freezing_in_a_moving_scene_makes_rigid_particles(tmp_path):
+    """Water at 5 C at rest under gravity in a small tank held at 0 K (the seed's plate
+    temperature): the rows next to the tank freeze, frozen particles stop (they become
+    wall particles of the flow solver), heat is still conserved and the frozen amount
+    only grows."""
+    text = """
+[case]
+name = "cold_tank"
+[parameters]
+H = 5e-3
+[[geometry.fluid]]
+material = "water"
+origin = [0.0, 0.0]
+size = ["2 * H", "H"]
+temperature = 278.15
+[[geometry.tank]]
+origin = [0.0, 0.0]
+size = ["2 * H", "1.5 * H"]
+thermal = "fixed"
+temperature = 0.0
+[physics]
+modules = ["gravity", "viscosity", "free_surface", "heat_conduction", "solidification"]
+gravity = 9.81
+gravity_ramp_time = 0.05
+[numerics]
+resolution = 10
+resolution_length = "H"
+dt = "0.125 * spacing / sqrt(9.81 * H)"
+[time]
+end = 0.6
+output_interval = 0.05
+"""
+    scene, out = _run(tmp_path, text, name="cold_tank.toml")
+    assert not thermal.is_static(scene)
+    fluid = scene.kind == 0
+    f = out.frames["liquid_fraction"][:, fluid]
+    frozen = (f < 0.5).sum(axis=1)
+    assert frozen[0] == 0 and frozen[-1] > 10
+    assert np.all(np.diff((1 - f).sum(axis=1)) >= -1e-12)      # frozen mass never falls
+    # a particle frozen in one frame is at rest in every later one
+    u = np.hypot(out.frames["u"][:, fluid], out.frames["v"][:, fluid])
+    for k in range(1, len(out.frame_times)):
+        assert np.all(u[k][f[k - 1] < 0.5] == 0.0)
+    # the coldest particles are next to the tank walls, never below the wall temperature
+    T = out.frames["temperature"][-1][fluid]
+    assert T.min() >= 0.0 and T.max() <= 278.15 + 1e-9
+    assert np.nanmax(out.diagnostics["energy_imbalance"]) < 1e-6

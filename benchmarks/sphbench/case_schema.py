@@ -112,7 +112,7 @@ GEOMETRY_ITEMS: dict[str, dict[str, Key]] = {
         "material": Key(STRING, "material name from benchmarks/materials.toml", required=True),
         "origin": Key(VECTOR2, "lower-left corner [m]", required=True),
         "size": Key(VECTOR2, "width and height [m]", required=True),
-        "temperature": Key(NUMBER, "initial temperature [K] (thermal cases)", exclusive_minimum=0.0),
+        "temperature": Key(NUMBER, "initial temperature [K] (thermal cases)", minimum=0.0),
     },
     "tank": {
         "name": Key(STRING, "label", default="tank"),
@@ -120,7 +120,7 @@ GEOMETRY_ITEMS: dict[str, dict[str, Key]] = {
         "size": Key(VECTOR2, "inner width and wall height [m]", required=True),
         "thermal": Key(STRING, "thermal boundary (thermal cases): 'fixed' temperature or 'insulated'",
                        choices=("fixed", "insulated")),
-        "temperature": Key(NUMBER, "wall temperature [K] held fixed (with thermal = 'fixed')", exclusive_minimum=0.0),
+        "temperature": Key(NUMBER, "wall temperature [K] held fixed (with thermal = 'fixed'; the seed's plate: 0 K)", minimum=0.0),
     },
     "wall": {
         "name": Key(STRING, "label", default="wall"),
@@ -128,7 +128,7 @@ GEOMETRY_ITEMS: dict[str, dict[str, Key]] = {
         "size": Key(VECTOR2, "width and height of the solid block [m]", required=True),
         "thermal": Key(STRING, "thermal boundary (thermal cases): 'fixed' temperature or 'insulated'",
                        choices=("fixed", "insulated")),
-        "temperature": Key(NUMBER, "wall temperature [K] held fixed (with thermal = 'fixed')", exclusive_minimum=0.0),
+        "temperature": Key(NUMBER, "wall temperature [K] held fixed (with thermal = 'fixed'; the seed's plate: 0 K)", minimum=0.0),
     },
 }
 

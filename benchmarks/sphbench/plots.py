@@ -131,3 +131,44 @@ def hydrostatic_profile(ds: xr.Dataset, run, path: Path) -> Path:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def stefan_front_and_profile(datasets: list[xr.Dataset], path: Path, title: str = "") -> Path:
+    """Stefan case: front s(t) of each run against the Neumann solution (left) and the
+    temperature profile at the final time (right, particles against the exact profile).
+
+    ``datasets``: results of the ``stefan`` case (e.g. one per resolution), each labelled
+    by its spacing; the reference is rebuilt from each dataset's own provenance.
+    """
+    from .metrics import stefan
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    ref = None
+    for ds in sorted(datasets, key=lambda d: -float(d.attrs["spacing_m"])):
+        run = stefan.run_of(ds)
+        ref = stefan.reference(run)
+        t, s = stefan.front_positions(ds, run)
+        label = f"d = {1e3 * float(ds.attrs['spacing_m']):.3g} mm"
+        ax1.plot(t, 1e3 * s, "o-", ms=3, label=label)
+        f = fluid(ds)
+        x0 = float(run.geometry["fluid"][0]["origin"][0])
+        x = f["x"].values[-1] - x0
+        ax2.plot(1e3 * x, f["temperature"].values[-1] - 273.15, ".", ms=2, label=label)
+    if ref is not None:
+        tt = np.linspace(0.0, float(datasets[0]["time"].values[-1]), 200)
+        ax1.plot(tt, 1e3 * ref.front_position(tt), "k-", lw=1, label=f"Neumann (lambda = {ref.lam:.4f})")
+        xx = np.linspace(0.0, 1e3 * max(float(stefan.run_of(d).geometry["fluid"][0]["size"][0]) for d in datasets), 400)
+        t_end = float(datasets[0]["time"].values[-1])
+        ax2.plot(xx, ref.temperature(xx * 1e-3, t_end) - 273.15, "k-", lw=1, label="Neumann")
+        ax2.axvline(1e3 * float(ref.front_position(t_end)), color="0.6", lw=0.8, ls="--")
+        ax2.set_xlim(0, 4 * 1e3 * float(ref.front_position(t_end)))
+        ax2.set_title(f"t = {t_end:g} s", fontsize=9)
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("front s [mm]")
+    ax1.legend(fontsize=7)
+    ax2.set_xlabel("x [mm]")
+    ax2.set_ylabel("T [C]")
+    ax2.legend(fontsize=7, markerscale=4)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)

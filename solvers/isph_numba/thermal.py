@@ -14,8 +14,11 @@ Time-step limit
     Explicit conduction is stable for dt <= C rho c h_k^2 / k (h_k the kernel
     scale, c the smallest specific heat of the particle's phases, k the
     largest conductivity; C = backend option ``thermal_dt_factor``, 0.1 by
-    default; a Gershgorin bound of the M4 Brookshaw operator gives about
-    0.17).  When the case's dt is larger, each step is split into the fewest
+    default).  A von Neumann analysis of the M4 pair sum on a square lattice
+    at h_k = 2 d puts forward Euler's limit at C = 0.353 (Gershgorin: 0.197);
+    0.1 leaves room for disordered particles and wall images.  (On the stefan
+    case at n = 10 the front moves by < 0.1 % from C = 0.1 to 0.6 and goes
+    wrong at 0.8: the modes near the limit are barely excited there.)  When the case's dt is larger, each step is split into the fewest
     equal thermal sub-steps that satisfy the limit; the run's info says so
     (``thermal_substeps``, ``dt_limit_thermal_s``).
 

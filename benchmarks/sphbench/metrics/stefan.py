@@ -102,6 +102,19 @@ def exact_wall_heat(ref: NeumannFreezing, t, H: float):
     return H * ref.k_s * (ref.T_m - ref.T_w) / math.erf(ref.lam) * 2.0 * np.sqrt(np.asarray(t) / (math.pi * ref.alpha_s))
 
 
+def run_of(ds):
+    """The parts of the resolved run these functions read (geometry, physics), from a
+    result dataset's provenance: plots and reports need no RunSpec."""
+    from types import SimpleNamespace
+    resolved = json.loads(ds.attrs["resolved_parameters"])
+    return SimpleNamespace(geometry=resolved["geometry"], physics=resolved["physics"])
+
+
+def observed_order(spacings, errors) -> float:
+    """Least-squares slope of log(error) against log(spacing): the observed order of convergence."""
+    return float(np.polyfit(np.log(np.asarray(spacings, float)), np.log(np.asarray(errors, float)), 1)[0])
+
+
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     ref = reference(run)
     block = run.geometry["fluid"][0]

@@ -14,6 +14,7 @@ import pytest
 from sphbench import cli
 from sphbench.cases import CASES_DIR, CaseError, load_case
 from sphbench.expressions import ExpressionError, evaluate
+from sphbench.metrics import REFERENCES
 
 HYDROSTATIC = CASES_DIR / "hydrostatic.toml"
 # the real case with a plain-number dt and gravity, so that the edits below stay stable
@@ -158,7 +159,8 @@ BAD_FILES = [
     ("gate without why", edit(('max = 0\nwhy = "no particle may cross a wall"', "max = 0")),
      "[[gates]] #5: missing required key 'why' (the bound's justification)"),
     ("unknown reference", edit(('reference = "hydrostatic"', 'reference = "hydrostatc"')),
-     "[case] reference: no metric module 'hydrostatc' (did you mean 'hydrostatic'?); known: dam_break, hydrostatic"),
+     "[case] reference: no metric module 'hydrostatc' (did you mean 'hydrostatic'?); known: "
+     + ", ".join(sorted(REFERENCES))),
     ("unknown metrics parameter", edit(("window = [1.0, 2.0]", "windw = [1.0, 2.0]")),
      "[metrics] key 'windw': unknown key for reference 'hydrostatic' (did you mean 'window'?); allowed: window"),
     ("backend options not a table", edit(('[backend.isph-numba]\nvariant = "default"', '[backend]\nvariant = "default"')),

@@ -332,9 +332,11 @@ def test_freezing_in_a_moving_scene_makes_rigid_particles(tmp_path):
     temperature): the rows next to the tank freeze, frozen particles stop (they become
     wall particles of the flow solver), heat is still conserved and the frozen amount
     only grows."""
+    from sphbench.metrics import freezing
     text = """
 [case]
 name = "cold_tank"
+reference = "freezing"
 [parameters]
 H = 5e-3
 [[geometry.fluid]]
@@ -359,18 +361,24 @@ dt = "0.125 * spacing / sqrt(9.81 * H)"
 end = 0.6
 output_interval = 0.05
 """
-    scene, out = _run(tmp_path, text, name="cold_tank.toml")
-    assert not thermal.is_static(scene)
-    fluid = scene.kind == 0
-    f = out.frames["liquid_fraction"][:, fluid]
+    path = tmp_path / "cold_tank.toml"
+    path.write_text(text)
+    result = run_one(load_case(str(path)).runs()[0], "isph-numba", out_dir=tmp_path, progress=False)
+    assert result.status == "ok"
+    ds = result.dataset
+    fluid = ds["kind"].values == 0
+    f = ds["liquid_fraction"].values[:, fluid]
     frozen = (f < 0.5).sum(axis=1)
     assert frozen[0] == 0 and frozen[-1] > 10
-    assert np.all(np.diff((1 - f).sum(axis=1)) >= -1e-12)      # frozen mass never falls
+    assert result.metrics["frozen_fraction_max_drop"] == 0.0 and result.metrics["frozen_fraction_final"] > 0.05
     # a particle frozen in one frame is at rest in every later one
-    u = np.hypot(out.frames["u"][:, fluid], out.frames["v"][:, fluid])
-    for k in range(1, len(out.frame_times)):
+    u = np.hypot(ds["u"].values[:, fluid], ds["v"].values[:, fluid])
+    for k in range(1, ds.sizes["time"]):
         assert np.all(u[k][f[k - 1] < 0.5] == 0.0)
-    # the coldest particles are next to the tank walls, never below the wall temperature
-    T = out.frames["temperature"][-1][fluid]
+    # no particle below the wall temperature or above its initial one
+    T = ds["temperature"].values[-1][fluid]
     assert T.min() >= 0.0 and T.max() <= 278.15 + 1e-9
-    assert np.nanmax(out.diagnostics["energy_imbalance"]) < 1e-6
+    assert result.metrics["energy_imbalance_max"] < 1e-6
+    # along the floor the layer is thickest in the corners, cooled from two walls
+    s, th = freezing.frozen_layer_thickness(ds, -1, (0.0, 0.0), (1.0, 0.0), length=10e-3)
+    assert th[0] > th[len(th) // 2] and th[-1] > th[len(th) // 2] and th[len(th) // 2] > 0

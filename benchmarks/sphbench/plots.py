@@ -172,3 +172,82 @@ def stefan_front_and_profile(datasets: list[xr.Dataset], path: Path, title: str 
     if title:
         fig.suptitle(title, fontsize=10)
     return _save(fig, path)
+
+
+PHASE_COLOURS = {"liquid": "tab:blue", "frozen": "tab:cyan", "wall": "0.45"}
+
+
+def _phase_scatter(ax, ds, k, s=2.0):
+    kind = ds["kind"].values
+    x, y = ds["x"].values[k], ds["y"].values[k]
+    f = ds["liquid_fraction"].values[k]
+    wall = kind == 1
+    frozen = (kind == 0) & (f < 0.5)
+    liquid = (kind == 0) & ~frozen
+    for name, sel in (("wall", wall), ("liquid", liquid), ("frozen", frozen)):
+        ax.scatter(x[sel], y[sel], s=s, c=PHASE_COLOURS[name], lw=0, label=name)
+    ax.set_aspect("equal")
+    ax.set_title(f"t = {ds['time'].values[k]:.2f} s", fontsize=9)
+
+
+def freezing_snapshots(ds: xr.Dataset, times: list[float], path: Path, title: str = "",
+                       window: tuple[float, float, float, float] | None = None) -> Path:
+    """Particles at the frames nearest ``times`` in three colours: liquid, frozen
+    (liquid fraction < 1/2) and wall, as the seed's Fig. 8.  ``window`` = (x0, x1, y0, y1)."""
+    n = len(times)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.6 * n + 0.6), squeeze=False)
+    for ax, t in zip(axes[:, 0], times):
+        k = int(np.argmin(np.abs(ds["time"].values - t)))
+        _phase_scatter(ax, ds, k)
+        if window:
+            ax.set_xlim(*window[:2])
+            ax.set_ylim(*window[2:])
+    axes[0, 0].legend(fontsize=7, markerscale=4, loc="upper right")
+    axes[-1, 0].set_xlabel("x [m]")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def freezing_animation(ds: xr.Dataset, path: Path, fps: int = 10,
+                       window: tuple[float, float, float, float] | None = None) -> Path:
+    """Every frame in the three colours of :func:`freezing_snapshots`, as a GIF."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(8, 2.6))
+
+    def draw(k):
+        ax.clear()
+        _phase_scatter(ax, ds, k)
+        if window:
+            ax.set_xlim(*window[:2])
+            ax.set_ylim(*window[2:])
+        ax.legend(fontsize=7, markerscale=4, loc="upper right")
+
+    anim = FuncAnimation(fig, draw, frames=ds.sizes["time"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path
+
+
+def freezing_history(ds: xr.Dataset, path: Path, times: list[float], wall_origin=(0.0, 0.0),
+                     wall_direction=(1.0, 0.0), title: str = "") -> Path:
+    """Frozen mass fraction against time (left) and the frozen-layer thickness along a
+    wall at ``times`` (right); see :mod:`sphbench.metrics.freezing`."""
+    from .metrics import freezing
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.5))
+    ax1.plot(ds["time"].values, freezing.frozen_fraction(ds), "o-", ms=3)
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("frozen mass fraction")
+    for t in times:
+        k = int(np.argmin(np.abs(ds["time"].values - t)))
+        s, th = freezing.frozen_layer_thickness(ds, k, wall_origin, wall_direction)
+        ax2.plot(1e3 * s, 1e3 * th, label=f"t = {ds['time'].values[k]:.2f} s")
+    ax2.set_xlabel("distance along the wall [mm]")
+    ax2.set_ylabel("frozen layer thickness [mm]")
+    ax2.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path)

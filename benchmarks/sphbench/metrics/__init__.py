@@ -12,6 +12,7 @@ REFERENCES = {
     "hydrostatic": "sphbench.metrics.hydrostatic",
     "dam_break": "sphbench.metrics.dam_break",
     "stefan": "sphbench.metrics.stefan",
+    "freezing": "sphbench.metrics.freezing",
 }
 
 

@@ -11,6 +11,9 @@ Modules (import them explicitly; nothing is loaded eagerly):
 ``huppert_slope``
     Huppert (1982) similarity solutions for a 2D viscous current of fixed area
     on a slope and on a horizontal plane, with validity numbers.
+``laplace_drop``
+    Young-Laplace pressure jump of a 2D drop, and the Rayleigh/Lamb capillary
+    oscillation frequency of its mode n with its weak viscous damping.
 ``neumann_stefan``
     One- and two-phase Neumann solutions for freezing of a semi-infinite
     liquid, and the erfc conduction transient without phase change.

@@ -51,6 +51,7 @@ FRAME_VARIABLES = {
     "p": ("Pa", "physical pressure (gauge, 0 at the free surface)"),
     "rho": ("kg m-3", "density used by the solver"),
     "is_surface": ("1", "1 where the particle is flagged as free surface"),
+    "curvature": ("m-1", "signed curvature of the surface layer fitted for surface tension (> 0 convex; 0 off the surface)"),
     "temperature": ("K", "temperature"),
     "liquid_fraction": ("1", "liquid mass fraction (1 liquid, 0 frozen)"),
 }

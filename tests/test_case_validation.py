@@ -158,7 +158,7 @@ BAD_FILES = [
     ("gate without why", edit(('max = 0\nwhy = "no particle may cross a wall"', "max = 0")),
      "[[gates]] #5: missing required key 'why' (the bound's justification)"),
     ("unknown reference", edit(('reference = "hydrostatic"', 'reference = "hydrostatc"')),
-     "[case] reference: no metric module 'hydrostatc' (did you mean 'hydrostatic'?); known: dam_break, hydrostatic"),
+     "[case] reference: no metric module 'hydrostatc' (did you mean 'hydrostatic'?); known: dam_break, drop, hydrostatic, slope"),
     ("unknown metrics parameter", edit(("window = [1.0, 2.0]", "windw = [1.0, 2.0]")),
      "[metrics] key 'windw': unknown key for reference 'hydrostatic' (did you mean 'window'?); allowed: window"),
     ("backend options not a table", edit(('[backend.isph-numba]\nvariant = "default"', '[backend]\nvariant = "default"')),

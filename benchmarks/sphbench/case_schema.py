@@ -14,7 +14,7 @@ Sections (``*`` = required):
 ``[geometry]``     wall_layers ("auto" = enough for full kernel support);
                    ``[[geometry.fluid]]`` blocks, ``[[geometry.tank]]`` open
                    boxes of walls, ``[[geometry.wall]]`` solid wall blocks
-``[physics]*``     modules*, gravity, gravity_ramp_time
+``[physics]*``     modules*, gravity, gravity_ramp_time, gravity_angle_deg
 ``[numerics]*``    spacing | resolution (+ resolution_length), h_factor,
                    kernel_support, dt, density_tolerance, surface_threshold
 ``[time]*``        end*, output_interval*
@@ -64,6 +64,9 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "gravity": Key(NUMBER, "gravitational acceleration [m s-2], pointing along -y", default=9.81, minimum=0.0),
         "gravity_ramp_time": Key(NUMBER, "gravity ramped in smoothly over this time [s] (Adami et al. 2012)",
                                  default=0.0, minimum=0.0),
+        "gravity_angle_deg": Key(NUMBER, "inclination of the floor (y = 0) to the horizontal [deg]: the scene "
+                                 "is built in the plate's frame, gravity = g (sin a, -cos a), downslope along +x",
+                                 default=0.0, minimum=-90.0, maximum=90.0),
     },
     "numerics": {
         "spacing": Key(NUMBER, "initial particle spacing d [m]", exclusive_minimum=0.0),
@@ -99,6 +102,8 @@ GEOMETRY_ITEMS: dict[str, dict[str, Key]] = {
         "material": Key(STRING, "material name from benchmarks/materials.toml", required=True),
         "origin": Key(VECTOR2, "lower-left corner [m]", required=True),
         "size": Key(VECTOR2, "width and height [m]", required=True),
+        "shape": Key(STRING, "'rectangle' fills the block; 'ellipse' only the ellipse inscribed in it "
+                     "(a circle when width = height)", default="rectangle", choices=("rectangle", "ellipse")),
     },
     "tank": {
         "name": Key(STRING, "label", default="tank"),

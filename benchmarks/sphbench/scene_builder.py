@@ -2,7 +2,10 @@
 :class:`~sphbench.solvers.interface.Scene`: particles on lattices.
 
 * Fluid blocks: particles at the centres of a square lattice of spacing d
-  filling the block, (i + 1/2) d from its lower-left corner.
+  filling the block, (i + 1/2) d from its lower-left corner (``shape =
+  "ellipse"``: only the lattice points inside the inscribed ellipse).
+* Inclined plates: the scene is built in the plate's frame (the floor is
+  y = 0) and gravity is tilted, g (sin a, -cos a), a = ``gravity_angle_deg``.
 * Tanks (open at the top) and wall blocks: the same lattice continued into the
   walls, ``wall_layers`` layers thick; "auto" = ceil(support radius / d),
   the fewest layers that give a fluid particle touching the wall a full kernel.
@@ -29,6 +32,15 @@ def _lattice(origin, size, d):
     ny = max(int(round(size[1] / d)), 1)
     gx, gy = np.meshgrid(origin[0] + (np.arange(nx) + 0.5) * d, origin[1] + (np.arange(ny) + 0.5) * d)
     return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def _ellipse(origin, size, d):
+    """The lattice points of the block that lie inside its inscribed ellipse."""
+    pts = _lattice(origin, size, d)
+    a, b = 0.5 * size[0], 0.5 * size[1]
+    cx, cy = origin[0] + a, origin[1] + b
+    inside = ((pts[:, 0] - cx) / a) ** 2 + ((pts[:, 1] - cy) / b) ** 2 <= 1.0
+    return pts[inside]
 
 
 def _tank(origin, size, d, layers):
@@ -76,7 +88,8 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
         m = materials.get(block["material"], where=f"{file}: [[geometry.fluid]] #{i + 1} material: ")
         if m not in mats:
             mats.append(m)
-        pts = _lattice(block["origin"], block["size"], d)
+        shape = _ellipse if block.get("shape", "rectangle") == "ellipse" else _lattice
+        pts = shape(block["origin"], block["size"], d)
         positions.append(pts)
         kinds.append(np.full(len(pts), FLUID, np.int8))
         mat_index.append(np.full(len(pts), mats.index(m), np.int32))
@@ -114,6 +127,7 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     ext = hi - lo
     bounds = (lo[0] - ext[0], hi[0] + ext[0], lo[1] - ext[1], hi[1] + 2 * ext[1])
     g = float(run.physics["gravity"]) if "gravity" in run.physics["modules"] else 0.0
+    tilt = math.radians(float(run.physics.get("gravity_angle_deg", 0.0)))
     interval = float(run.time["output_interval"])
     n_out = int(round(run.time["end"] / interval))
     out_times = np.arange(n_out + 1) * interval
@@ -123,7 +137,7 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     return Scene(
         case=run.run_id, position=pos, velocity=np.zeros_like(pos), mass=mass, kind=kind,
         material=mat, materials=tuple(mats), physics=frozenset(run.physics["modules"]),
-        gravity=(0.0, -g), spacing=d, end_time=float(run.time["end"]), output_times=out_times,
+        gravity=(g * math.sin(tilt), -g * math.cos(tilt)), spacing=d, end_time=float(run.time["end"]), output_times=out_times,
         numerics=numerics, backend_options=dict(backend_options or {}), walls=tuple(faces),
         bounds=tuple(float(b) for b in bounds),
     )

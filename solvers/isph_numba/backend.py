@@ -16,6 +16,7 @@ import numpy as np
 from ..common.density import shepard_average, summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
+from ..common.surface_tension import capillary_dt_limit
 from ..common.neighbours import build_neighbour_list, cell_order
 from ..common.walls import extrapolate_wall_pressure
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene,
@@ -38,7 +39,7 @@ class ISPHNumba(Backend):
     name = "isph-numba"
     version = VERSION
     description = "Seed method: density homogenisation ISPH (Okaji 2002 / Agawa et al.), numba"
-    supports = frozenset({"gravity", "viscosity", "free_surface"})
+    supports = frozenset({"gravity", "viscosity", "free_surface", "surface_tension"})
     options = {
         "variant": ("default", f"preset of the options below: {', '.join(VARIANTS)}"),
         "correction": (None, "'one-sided' (compression only) or 'two-sided' density correction"),
@@ -57,6 +58,8 @@ class ISPHNumba(Backend):
         "max_correction_iterations": (500, "iteration cap; reaching it stops the run with a diagnostic"),
         "time_integrator": ("jameson-rk4", "explicit terms: 'jameson-rk4' (seed) or 'euler'"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings"),
+        "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
+        "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
     }
 
     def resolved_options(self, scene: Scene) -> dict:
@@ -73,12 +76,13 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
-                                ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False)):
+                                ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False),
+                                ("curvature_fit_radius", 0.0, True)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > lo if strict else v >= lo):
                 raise BackendOptionError(f"backend option {key} must be a number {'>' if strict else '>='} {lo:g}, "
                                          f"got {v!r}")
-        for key in ("min_correction_iterations", "max_correction_iterations"):
+        for key in ("min_correction_iterations", "max_correction_iterations", "curvature_smoothing"):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise BackendOptionError(f"backend option {key} must be a whole number >= 0, got {v!r}")
@@ -119,6 +123,24 @@ class ISPHNumba(Backend):
         alpha = float(opts["correction_alpha"])
         av_alpha = float(opts["artificial_viscosity"])
         av_c = alpha * hk / (math.sqrt(2.0) * dt)   # sound speed of one correction pass per step
+        # surface tension (only allocated and computed when the case asks for it)
+        tension = "surface_tension" in scene.physics
+        if tension:
+            missing = sorted({scene.materials[m].name for m in set(mat.tolist())
+                              if scene.materials[m].surface_tension is None})
+            if missing:
+                raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
+                                         f"{', '.join(missing)} (materials.toml key surface_tension)")
+            gamma = np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
+            n_st = len(pos)
+        else:
+            gamma = np.zeros(1)
+            n_st = 1
+        st_flags = np.zeros(n_st, dtype=np.int8)
+        st_normal = np.zeros((n_st, 2))
+        kappa = np.zeros(n_st)
+        fit_status = np.zeros(n_st, dtype=np.int64)
+        st_acc = np.zeros((n_st, 2))
         inv = np.empty_like(order)
         inv[order] = np.arange(len(order))
 
@@ -134,7 +156,8 @@ class ISPHNumba(Backend):
         out_steps = sorted({int(round(float(x) / dt)) for x in scene.output_times})
         n_steps_est = out_steps[-1] + 1
         diag = {k: np.zeros(n_steps_est) for k in ("time", "dt", "iter", "err", "ke", "vmax", "guard")}
-        frames: dict[str, list] = {k: [] for k in ("x", "y", "u", "v", "p", "rho", "is_surface")}
+        frame_vars = ("x", "y", "u", "v", "p", "rho", "is_surface") + (("curvature",) if tension else ())
+        frames: dict[str, list] = {k: [] for k in frame_vars}
         frame_times: list[float] = []
         wall_p = np.zeros(len(pos))
         smooth_p = np.zeros(len(pos))
@@ -161,6 +184,8 @@ class ISPHNumba(Backend):
             frames["p"].append(wall_p[inv].copy())
             frames["rho"].append(rho[inv].copy())
             frames["is_surface"].append(surf[inv].astype(np.int8))
+            if tension:
+                frames["curvature"].append(kappa[inv].copy())
 
         k = 0
         rebuilds = 0
@@ -180,7 +205,7 @@ class ISPHNumba(Backend):
                 bool(opts["wall_pressure_gravity"]), bool(opts["compression_rate_limit"]),
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
-                diag["guard"])
+                diag["guard"], tension, gamma, d, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]), st_flags, st_normal, kappa, fit_status, st_acc)
             rebuilds += nr
             t = k * dt
             take_frame(t)
@@ -195,6 +220,8 @@ class ISPHNumba(Backend):
         vmax_run = float(diag["vmax"][:k].max()) if k else 0.0
         limits = _dt_limits(hk, nu.max() if viscous else 0.0, math.hypot(gx, gy), vmax_run,
                             av_alpha * av_c * hk / 8.0)
+        if tension:
+            limits["capillary"] = min(capillary_dt_limit(r, g_, hk) for r, g_ in set(zip(rho0.tolist(), gamma.tolist())))
         binding = min(limits, key=limits.get)
         out.info.update({
             "steps": k,
@@ -209,6 +236,7 @@ class ISPHNumba(Backend):
             "support_radius_m": 2 * hk,
             "max_cfl_number": vmax_run * dt / hk,
             "binding_dt_criterion": binding,
+            "dt_criteria_broken": ", ".join(f"{key} ({val:.3g} s)" for key, val in limits.items() if val < dt) or "none",
             **{f"dt_limit_{key}_s": val for key, val in limits.items()},
             **{f"option_{key}": (val if not isinstance(val, bool) else int(val)) for key, val in opts.items()},
         })

@@ -2,7 +2,12 @@
 
 One step of length dt (positions r, velocities v at t^(n-1)):
 
-1. explicit terms (gravity, Morris viscosity, optional artificial viscosity)
+0. surface tension, when on (``common.surface_tension``): the Laplace
+   pressure of the surface layer at the start of the step, as a force held
+   fixed through the stage loop (like gravity); the seed evaluates it in its
+   free-surface step, after the correction, which acts on the next step's
+   velocity all the same;
+1. explicit terms (gravity, surface tension, Morris viscosity, optional artificial viscosity)
    advance v with positions frozen, by the Jameson-Baker four-stage
    Runge-Kutta scheme  v^(k) = v^(0) + a_k dt F(v^(k-1)),  a_k = 1/4, 1/3, 1/2, 1
    (``integrator = 1``; it is 4th-order accurate for these terms, which are
@@ -30,6 +35,7 @@ from ..common.density import summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.neighbours import build_neighbour_list, max_displacement
 from ..common.viscosity import viscous_acceleration
+from ..common.surface_tension import laplace_acceleration, surface_curvature_field
 from ..common.walls import keep_off_wall_faces
 from ..interface import FLUID
 from .density_correction import correct_density, relax_deficit
@@ -51,11 +57,17 @@ def gravity_factor(t, ramp):
 
 
 @njit(cache=True, parallel=True)
-def _explicit_update(vel, v0, acc, kind, dt, a, gx, gy):
+def _explicit_update(vel, v0, acc, kind, dt, a, gx, gy, has_ext, ext):
+    """v = v0 + a dt (g + acc [+ ext]); ``ext`` (surface tension) is read only when on."""
     for i in prange(vel.shape[0]):
         if kind[i] == FLUID:
-            vel[i, 0] = v0[i, 0] + a * dt * (gx + acc[i, 0])
-            vel[i, 1] = v0[i, 1] + a * dt * (gy + acc[i, 1])
+            ax = gx + acc[i, 0]
+            ay = gy + acc[i, 1]
+            if has_ext:
+                ax += ext[i, 0]
+                ay += ext[i, 1]
+            vel[i, 0] = v0[i, 0] + a * dt * ax
+            vel[i, 1] = v0[i, 1] + a * dt * ay
 
 
 @njit(cache=True, parallel=True)
@@ -127,7 +139,8 @@ def _fluid_stats(pos, vel, mass, kind, bounds):
 def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_ref, start, index,
             step, step_end, dt, gx, gy, gravity_ramp, hk, skin, alpha, tol, min_iter, max_iter,
             one_sided, surface_mode, use_deficit, surface_threshold, integrator, av_alpha, av_c, viscous,
-            grad_mode, wall_gravity, rate_limit, faces, clearance, wall_depth, bounds, d_time, d_dt, d_iter, d_err, d_ke, d_vmax, d_guard):
+            grad_mode, wall_gravity, rate_limit, faces, clearance, wall_depth, bounds, d_time, d_dt, d_iter, d_err, d_ke, d_vmax, d_guard,
+            tension, gamma, spacing, st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc):
     """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
     the time step is fixed, and output times are whole numbers of steps, because
     eq. (9) divides the correction displacement by dt and a sliver of a step
@@ -156,6 +169,12 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
         if status != STATUS_OK:
             break
         gf = gravity_factor(t, gravity_ramp)
+        # 0. surface tension (when on): Laplace pressure of the surface layer at the
+        #    positions at the start of the step, an external force like gravity
+        if tension:
+            surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
+                                    st_flags, st_normal, kappa, fit_status)
+            laplace_acceleration(kind, st_flags, st_normal, kappa, gamma, rho, spacing, st_acc)
         # 1. explicit terms
         if viscous or av_alpha > 0.0:
             v0[:, :] = vel
@@ -163,11 +182,11 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
             for a in stages:
                 viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk,
                                      av_alpha, av_c, acc)
-                _explicit_update(vel, v0, acc, kind, h, a, gf * gx, gf * gy)
+                _explicit_update(vel, v0, acc, kind, h, a, gf * gx, gf * gy, tension, st_acc)
         else:
             acc[:, :] = 0.0
             v0[:, :] = vel
-            _explicit_update(vel, v0, acc, kind, h, 1.0, gf * gx, gf * gy)
+            _explicit_update(vel, v0, acc, kind, h, 1.0, gf * gx, gf * gy, tension, st_acc)
         # 2. inertial move
         _move(pos, pos_old, vel, kind, h)
         status, rebuilt, start, index = _refresh_neighbours(pos, kind, pos_ref, start, index, support, skin, bounds)

@@ -11,6 +11,8 @@ from importlib import import_module
 REFERENCES = {
     "hydrostatic": "sphbench.metrics.hydrostatic",
     "dam_break": "sphbench.metrics.dam_break",
+    "drop": "sphbench.metrics.drop",
+    "slope": "sphbench.metrics.slope",
 }
 
 

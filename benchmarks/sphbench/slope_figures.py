@@ -1,0 +1,179 @@
+"""Figures of the slope case (the seed's Figs. 5 and 7) and of the drop cases,
+made from result datasets only.
+
+* :func:`front_against_huppert`: L(t) at every angle with Huppert's curves;
+* :func:`slope_snapshots`: the particles at chosen times, stacked (y stretched);
+* :func:`slope_animation`: a GIF of one run;
+* :func:`drop_pressure` and :func:`drop_oscillation`: the drop cases' comparisons.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
+
+from sphbench.reference_data import huppert_slope as huppert  # noqa: E402
+from sphbench.reference_data import laplace_drop  # noqa: E402
+
+from .metrics import drop as drop_metrics  # noqa: E402
+from .metrics import slope as slope_metrics  # noqa: E402
+from .metrics.common import fluid  # noqa: E402
+
+KIND_COLOURS = {0: "tab:blue", 1: "0.55"}
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _theta_deg(ds) -> float:
+    return float(json.loads(ds.attrs["resolved_parameters"])["physics"].get("gravity_angle_deg", 0.0))
+
+
+def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, title: str = "") -> Path:
+    """L(t) = x_f - x_exit of each (dataset, run), one colour per angle, with
+    Huppert's x_N - x_exit dashed (drawn where Huppert's Re < 1 would hold is not
+    marked: the report's table gives the validity numbers)."""
+    fig, ax = plt.subplots(figsize=(6.2, 4.2))
+    cmap = plt.get_cmap("plasma")
+    results = sorted(results, key=lambda r: (_theta_deg(r[0]), -float(r[0].attrs["spacing_m"])))
+    thetas = sorted({_theta_deg(ds) for ds, _ in results})
+    for ds, run in results:
+        s = slope_metrics.setup(ds, run)
+        t, xf = slope_metrics.front_series(ds)
+        th = _theta_deg(ds)
+        c = cmap(0.1 + 0.75 * thetas.index(th) / max(len(thetas) - 1, 1))
+        d_mm = s["d"] * 1e3
+        style = "-" if abs(d_mm - 0.5) < 1e-6 else ":"
+        ax.plot(t, (xf - s["exit_x"]) * 1e3, style, color=c, lw=1.6,
+                label=f"SPH {th:g} deg, d = {d_mm:g} mm ({ds.attrs['backend']})")
+        tt = np.linspace(max(t[1], 1e-3), t[-1], 200)
+        xn = huppert.front_position(tt, s["area"], s["nu"], s["theta"], s["g"])
+        if style == "-":
+            ax.plot(tt, (xn - s["exit_x"]) * 1e3, "--", color=c, lw=1.0, label=f"Huppert (1982) {th:g} deg")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("L = front - tank exit [mm]")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(title or "slope: front L(t) against Huppert's similarity solution", fontsize=10)
+    return _save(fig, path)
+
+
+def slope_snapshots(ds: xr.Dataset, times: list[float], path: Path, title: str = "") -> Path:
+    """The particles at the frames nearest ``times``, one row each, plate frame, y stretched."""
+    n = len(times)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 0.95 * n + 0.6), sharex=True, squeeze=False)
+    kind = ds["kind"].values
+    f = fluid(ds)
+    xmax = float(np.nanmax(f["x"].values)) * 1.08
+    ymax = float(np.nanmax(f["y"].values)) * 1.25
+    d = float(ds.attrs["spacing_m"])
+    for ax, t in zip(axes[:, 0], times):
+        k = int(np.argmin(np.abs(ds["time"].values - t)))
+        x, y = ds["x"].values[k], ds["y"].values[k]
+        w = (kind == 1) & (y > -3 * d) & (x < xmax)
+        ax.scatter(x[w] * 1e3, y[w] * 1e3, s=0.6, c=KIND_COLOURS[1], lw=0)
+        ax.scatter(x[kind == 0] * 1e3, y[kind == 0] * 1e3, s=0.8, c=KIND_COLOURS[0], lw=0)
+        ax.set_xlim(-2, xmax * 1e3)
+        ax.set_ylim(-3 * d * 1e3, ymax * 1e3)
+        ax.text(0.995, 0.85, f"t = {ds['time'].values[k]:.2f} s", transform=ax.transAxes, ha="right", fontsize=8)
+        ax.set_ylabel("y [mm]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[-1, 0].set_xlabel("x along the plate [mm] (y stretched)")
+    fig.suptitle(title or f"{ds.attrs['run_id']} on {ds.attrs['backend']}", fontsize=10)
+    return _save(fig, path)
+
+
+def slope_animation(ds: xr.Dataset, path: Path, fps: int = 10) -> Path:
+    """A GIF of the particles of one run, every frame."""
+    kind = ds["kind"].values
+    f = fluid(ds)
+    xmax = float(np.nanmax(f["x"].values)) * 1.08
+    ymax = float(np.nanmax(f["y"].values)) * 1.25
+    d = float(ds.attrs["spacing_m"])
+    fig, ax = plt.subplots(figsize=(9, 1.6))
+    x0, y0 = ds["x"].values[0], ds["y"].values[0]
+    w = (kind == 1) & (y0 > -3 * d) & (x0 < xmax)
+    ax.scatter(x0[w] * 1e3, y0[w] * 1e3, s=0.6, c=KIND_COLOURS[1], lw=0)
+    sc = ax.scatter(x0[kind == 0] * 1e3, y0[kind == 0] * 1e3, s=0.8, c=KIND_COLOURS[0], lw=0)
+    label = ax.text(0.995, 0.8, "", transform=ax.transAxes, ha="right", fontsize=8)
+    ax.set_xlim(-2, xmax * 1e3)
+    ax.set_ylim(-3 * d * 1e3, ymax * 1e3)
+    ax.set_xlabel("x along the plate [mm] (y stretched)", fontsize=8)
+    ax.set_title(f"{ds.attrs['run_id']} on {ds.attrs['backend']}", fontsize=9)
+
+    def update(k):
+        sc.set_offsets(np.column_stack([ds["x"].values[k][kind == 0], ds["y"].values[k][kind == 0]]) * 1e3)
+        label.set_text(f"t = {ds['time'].values[k]:.2f} s")
+        return sc, label
+
+    anim = FuncAnimation(fig, update, frames=ds.sizes["time"], blit=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.gif")
+    anim.save(tmp, writer=PillowWriter(fps=fps), dpi=90)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def drop_pressure(results: list[tuple[xr.Dataset, object]], path: Path) -> Path:
+    """Interior pressure / (gamma/R0) against time, one line per resolution."""
+    fig, ax = plt.subplots(figsize=(5.8, 3.8))
+    for ds, run in sorted(results, key=lambda r: -float(r[0].attrs["spacing_m"])):
+        f = fluid(ds)
+        d = float(ds.attrs["spacing_m"])
+        mat = json.loads(ds.attrs["materials"])[0]
+        R0 = math.sqrt(f.sizes["particle"] * d * d / math.pi)
+        dp = laplace_drop.pressure_jump(float(mat["surface_tension"]), R0)
+        x, y, p = f["x"].values, f["y"].values, f["p"].values
+        r = np.hypot(x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True))
+        pin = np.array([p[k][r[k] < 0.5 * R0].mean() for k in range(p.shape[0])])
+        ax.plot(ds["time"].values, pin / dp, label=f"R0/d = {R0 / d:.0f} ({ds.attrs['backend']})")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="Young-Laplace gamma/R0")
+    ax.axhspan(0.95, 1.05, color="0.85", zorder=0, label="gate +-5 %")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("interior pressure / (gamma / R0)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("drop at rest: pressure jump", fontsize=10)
+    return _save(fig, path)
+
+
+def drop_oscillation(results: list[tuple[xr.Dataset, object]], path: Path) -> Path:
+    """I_xx - I_yy against time with the reference period's cosine, one line per resolution."""
+    fig, ax = plt.subplots(figsize=(6.2, 3.8))
+    for ds, run in sorted(results, key=lambda r: -float(r[0].attrs["spacing_m"])):
+        t, D = drop_metrics.deformation(ds)
+        f = fluid(ds)
+        d = float(ds.attrs["spacing_m"])
+        R0 = math.sqrt(f.sizes["particle"] * d * d / math.pi)
+        ax.plot(t, D / D[0], label=f"R0/d = {R0 / d:.0f} ({ds.attrs['backend']})")
+    if results:
+        ds = results[0][0]
+        mat = json.loads(ds.attrs["materials"])[0]
+        f = fluid(ds)
+        d = float(ds.attrs["spacing_m"])
+        R0 = math.sqrt(f.sizes["particle"] * d * d / math.pi)
+        T = laplace_drop.damped_period(float(mat["surface_tension"]), float(mat["density"]),
+                                       float(mat["kinematic_viscosity"]), R0)
+        tt = np.linspace(0, float(ds["time"].values[-1]), 400)
+        ax.plot(tt, np.cos(2 * np.pi * tt / T), "k--", lw=0.8, label=f"Rayleigh/Lamb period {T * 1e3:.1f} ms")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("(I_xx - I_yy) / its initial value")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("elliptical drop: mode-2 oscillation", fontsize=10)
+    return _save(fig, path)

@@ -1,0 +1,336 @@
+"""Laplace-pressure surface tension on free-surface particles (seed section 2.4,
+after Hayashi 2008):  for a surface particle, take its neighbouring surface
+particles, find the centre of curvature by a gradient method, take the radius
+R and give the particle the Laplace pressure p_l = gamma / R  (2D, eq. 11).
+
+What the seed leaves open, and what is done here:
+
+* **Which particles.**  The surface layer for the fit is the *outermost*
+  layer only: particles flagged by the centroid offset of eq. (10) (0.15 d)
+  with nothing ahead of them along their normal (:func:`surface_layer`).  With
+  the solver's support 2h eq. (10) flags two layers, and a circle fitted
+  through two layers R and R - d is wrong; eq. (10) with support h flags one
+  layer of a lattice but loses most of a drop's rim once the particles leave
+  the lattice (measured: 24 of 63 rim particles flagged, 16 of them isolated).
+  The outward unit normal n is the direction away from the kernel centroid.
+* **The fit.**  The points are the particle and its surface neighbours within
+  ``fit_radius`` (a backend option; 8 d by default: on a drop of R0 = 20 d the
+  fit over 4 d gave a mean kappa R0 of 0.85 once the rim had left the lattice,
+  8 d gave 1.02-1.03; a circle fit is exact on a circle whatever the arc, so a
+  longer arc only averages the particle-scale ripple), in the particle's tangent/normal frame
+  (xi along the tangent, eta along n).  A least-squares parabola
+  eta = a + b xi + c xi^2 gives a first curvature kappa0 = -2c/(1+b^2)^(3/2),
+  finite for a flat surface; from the centre it implies, the geometric
+  least-squares circle  min_c sum_k (|r_k - c| - R(c))^2,  R(c) = mean_k |r_k - c|,
+  is found by Gauss-Newton iterations (a gradient method with the Hessian
+  approximated by J^T J; the seed names no particular one).
+* **Sign.**  kappa = +1/R when the centre of curvature lies on the liquid side
+  (a convex surface: the liquid's pressure is raised, p_l > 0) and -1/R when
+  it lies on the gas side (concave: p_l < 0).
+* **Nearly flat surfaces** (R -> infinity): when |kappa0| times the fit radius
+  is below 1e-3 (R > 1000 fit radii) the circle fit is skipped and kappa0 is
+  used: it goes smoothly through zero, so a flat surface gets p_l = 0 with no
+  threshold jump.  A fit that wanders off (R above the same bound) falls back
+  to kappa0 likewise.
+* **Isolated surface particles** (fewer than two surface neighbours: a drop of
+  one or two particles, a splash): no curvature can be fitted; p_l = 0.
+* **How p_l acts.**  The pressure in this method is not a field one can set on
+  a particle (the correction's pressure is a numerical device, the physical
+  pressure is recovered afterwards), so the Laplace pressure enters as the
+  force it exerts on the surface layer: the jump p_l across the interface acts
+  on the layer's area, d per surface particle (per unit depth), along -n:
+  a_i = -p_l,i n_i / (rho_i d).  Summed over the layer this is exactly the
+  CSF force gamma kappa n delta_s (Brackbill et al. 1992) with the surface delta
+  spread over one particle layer; the incompressibility correction then holds
+  the interior at the pressure that balances it (checked on a drop at rest
+  against Young-Laplace, ``benchmarks/cases/drop_at_rest.toml``).
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..interface import FLUID
+from .kernels import w_m4
+from .neighbours import build_neighbour_list
+
+FLAT_LIMIT = 1.0e-3        # |kappa| * fit_radius below which the surface counts as flat
+MAX_FIT_POINTS = 64
+GAUSS_NEWTON_ITERATIONS = 30
+
+
+@njit(cache=True, parallel=True)
+def surface_layer(pos, kind, start, index, hk, threshold, flags, normal):
+    """Flag the outermost layer of fluid particles and give each fluid particle
+    its outward unit normal (zero where the centroid offset vanishes).
+
+    A particle is in the layer when (i) its centroid offset, eq. (10) with the
+    solver's kernel, exceeds ``threshold`` [m] (it is near the surface), and
+    (ii) no other particle, fluid or wall, lies in the 45-degree cone ahead of
+    it along its normal within the kernel support (nothing between it and the
+    gas: the test of Marrone et al. 2010's "umbrella" in a simpler form).  The
+    normal is the direction away from the kernel centroid."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    w0 = w_m4(0.0, hk)
+    for i in prange(n):
+        normal[i, 0] = 0.0
+        normal[i, 1] = 0.0
+        flags[i] = 0
+        if kind[i] != FLUID:
+            continue
+        sw = w0
+        sx = 0.0
+        sy = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r < support:
+                w = w_m4(r, hk)
+                sw += w
+                sx += w * dx
+                sy += w * dy
+        off = math.sqrt(sx * sx + sy * sy)
+        if off <= 0.0:
+            continue
+        # the centroid lies inside the liquid: the outward normal points away from it
+        nx = -sx / off
+        ny = -sy / off
+        normal[i, 0] = nx
+        normal[i, 1] = ny
+        if off / sw <= threshold:
+            continue
+        covered = False
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            if dx * dx + dy * dy < support * support:
+                ahead = dx * nx + dy * ny
+                side = abs(-dx * ny + dy * nx)
+                if ahead > side:
+                    covered = True
+                    break
+        if not covered:
+            flags[i] = 1
+
+
+@njit(cache=True)
+def _parabola_curvature(xi, eta, m):
+    """Least-squares eta = a + b xi + c xi^2 through m points; returns
+    (ok, a, b, kappa0) with kappa0 > 0 for a surface bending away from +eta."""
+    s0 = float(m)
+    s1 = s2 = s3 = s4 = 0.0
+    t0 = t1 = t2 = 0.0
+    for k in range(m):
+        x = xi[k]
+        x2 = x * x
+        s1 += x
+        s2 += x2
+        s3 += x2 * x
+        s4 += x2 * x2
+        t0 += eta[k]
+        t1 += x * eta[k]
+        t2 += x2 * eta[k]
+    # Cramer's rule on the 3x3 normal equations
+    det = s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2)
+    scale = s2 * s2 * s2 / (s0 * s0) if s0 > 0 else 0.0
+    if scale <= 0.0 or abs(det) <= 1e-12 * scale * s0:
+        return False, 0.0, 0.0, 0.0
+    da = t0 * (s2 * s4 - s3 * s3) - s1 * (t1 * s4 - s3 * t2) + s2 * (t1 * s3 - s2 * t2)
+    db = s0 * (t1 * s4 - t2 * s3) - t0 * (s1 * s4 - s3 * s2) + s2 * (s1 * t2 - t1 * s2)
+    dc = s0 * (s2 * t2 - s3 * t1) - s1 * (s1 * t2 - s3 * t0) + t0 * (s1 * s3 - s2 * s2)
+    a = da / det
+    b = db / det
+    c = dc / det
+    return True, a, b, -2.0 * c / (1.0 + b * b) ** 1.5
+
+
+@njit(cache=True)
+def fit_curvature(xi, eta, m, fit_radius):
+    """Signed curvature [1/m] of the points (xi, eta), k < m, given in the frame of
+    the particle at the origin with eta along its outward normal.
+
+    Returns (kappa, status): status 0 = circle fit, 1 = flat (parabola kappa0 used),
+    2 = too few points or degenerate (kappa = 0)."""
+    if m < 3:
+        return 0.0, 2
+    ok, a, b, k0 = _parabola_curvature(xi, eta, m)
+    if not ok:
+        return 0.0, 2
+    r_max = fit_radius / FLAT_LIMIT
+    if abs(k0) * fit_radius < FLAT_LIMIT:
+        return k0, 1
+    # initial centre: 1/kappa0 from the parabola's vertex along its inward normal
+    norm = math.sqrt(1.0 + b * b)
+    cx = (b / norm) / k0
+    cy = a - (1.0 / norm) / k0
+    radius = 0.0
+    for it in range(GAUSS_NEWTON_ITERATIONS):
+        # residuals r_k = d_k - mean(d), Jacobian J_k = -(u_k - mean(u))
+        dm = 0.0
+        ux = 0.0
+        uy = 0.0
+        for k in range(m):
+            ex = xi[k] - cx
+            ey = eta[k] - cy
+            dk = math.sqrt(ex * ex + ey * ey)
+            if dk == 0.0:
+                return k0, 1
+            dm += dk
+            ux += ex / dk
+            uy += ey / dk
+        dm /= m
+        ux /= m
+        uy /= m
+        jxx = jxy = jyy = gx = gy = 0.0
+        for k in range(m):
+            ex = xi[k] - cx
+            ey = eta[k] - cy
+            dk = math.sqrt(ex * ex + ey * ey)
+            ax = -(ex / dk - ux)
+            ay = -(ey / dk - uy)
+            res = dk - dm
+            jxx += ax * ax
+            jxy += ax * ay
+            jyy += ay * ay
+            gx += ax * res
+            gy += ay * res
+        det = jxx * jyy - jxy * jxy
+        radius = dm
+        if det <= 1e-300:
+            break
+        stepx = -(jyy * gx - jxy * gy) / det
+        stepy = -(-jxy * gx + jxx * gy) / det
+        cx += stepx
+        cy += stepy
+        if math.sqrt(stepx * stepx + stepy * stepy) < 1e-10 * max(dm, fit_radius):
+            break
+    # final radius at the final centre
+    dm = 0.0
+    for k in range(m):
+        dm += math.sqrt((xi[k] - cx) ** 2 + (eta[k] - cy) ** 2)
+    radius = dm / m
+    if not (radius > 0.0) or radius > r_max or not math.isfinite(radius):
+        return k0, 1
+    # convex (centre on the liquid side, eta < 0 at the particle's own tangent) -> +1/R
+    return (1.0 / radius if cy < 0.0 else -1.0 / radius), 0
+
+
+@njit(cache=True, parallel=True)
+def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa, fit_status):
+    """Signed curvature of every flagged surface particle (0 elsewhere).
+
+    ``fit_status``: -1 not a surface particle, 0 circle fit, 1 flat, 2 isolated."""
+    n = pos.shape[0]
+    for i in prange(n):
+        kappa[i] = 0.0
+        fit_status[i] = -1
+        if kind[i] != FLUID or flags[i] == 0:
+            continue
+        nx = normal[i, 0]
+        ny = normal[i, 1]
+        xi = np.zeros(MAX_FIT_POINTS)
+        eta = np.zeros(MAX_FIT_POINTS)
+        m = 1                      # the particle itself at the origin
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if kind[j] != FLUID or flags[j] == 0 or m >= MAX_FIT_POINTS:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            if dx * dx + dy * dy < fit_radius * fit_radius:
+                xi[m] = -dx * ny + dy * nx      # tangent t = (-n_y, n_x)
+                eta[m] = dx * nx + dy * ny
+                m += 1
+        kappa[i], fit_status[i] = fit_curvature(xi, eta, m, fit_radius)
+
+
+@njit(cache=True, parallel=True)
+def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work):
+    """One pass of kernel-weighted averaging of the fitted curvature over the
+    surface particle and its surface neighbours (those with a fit: isolated
+    particles keep 0 and do not count).  A particle-scale ripple of the surface
+    layer gives a circle fit through a few points a large curvature of either
+    sign; the average keeps the resolved curvature and removes that noise."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    for i in prange(n):
+        work[i] = kappa[i]
+        if kind[i] != FLUID or flags[i] == 0 or fit_status[i] == 2:
+            continue
+        sw = w_m4(0.0, hk)
+        sk = sw * kappa[i]
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if kind[j] != FLUID or flags[j] == 0 or fit_status[j] == 2:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r < support:
+                w = w_m4(r, hk)
+                sw += w
+                sk += w * kappa[j]
+        work[i] = sk / sw
+    for i in prange(n):
+        kappa[i] = work[i]
+
+
+@njit(cache=True)
+def surface_curvature_field(pos, kind, start, index, hk, threshold, fit_radius, smoothing,
+                            flags, normal, kappa, fit_status):
+    """The whole surface-tension geometry of one step: the surface layer and its
+    normals (from the solver's neighbour list), then the curvature fit over the
+    surface particles alone, within ``fit_radius`` (which may exceed the kernel
+    support: a list of surface-surface pairs is built for it), then
+    ``smoothing`` passes of kernel averaging.  Fills ``flags``, ``normal``,
+    ``kappa`` and ``fit_status`` for every row."""
+    surface_layer(pos, kind, start, index, hk, threshold, flags, normal)
+    idx = np.flatnonzero(flags)
+    m = idx.shape[0]
+    kappa[:] = 0.0
+    fit_status[:] = -1
+    if m == 0:
+        return
+    sub_pos = np.empty((m, 2))
+    sub_normal = np.empty((m, 2))
+    for a in range(m):
+        sub_pos[a, 0] = pos[idx[a], 0]
+        sub_pos[a, 1] = pos[idx[a], 1]
+        sub_normal[a, 0] = normal[idx[a], 0]
+        sub_normal[a, 1] = normal[idx[a], 1]
+    sub_kind = np.zeros(m, dtype=np.int8)        # FLUID
+    sub_flags = np.ones(m, dtype=np.int8)
+    s_start, s_index = build_neighbour_list(sub_pos, sub_kind, max(fit_radius, 2.0 * hk))
+    sub_kappa = np.zeros(m)
+    sub_status = np.zeros(m, dtype=np.int64)
+    surface_curvature(sub_pos, sub_kind, sub_flags, sub_normal, s_start, s_index, fit_radius, sub_kappa, sub_status)
+    work = np.zeros(m)
+    for _ in range(smoothing):
+        smooth_curvature(sub_pos, sub_kind, sub_flags, sub_status, s_start, s_index, hk, sub_kappa, work)
+    for a in range(m):
+        kappa[idx[a]] = sub_kappa[a]
+        fit_status[idx[a]] = sub_status[a]
+
+
+@njit(cache=True, parallel=True)
+def laplace_acceleration(kind, flags, normal, kappa, gamma, rho, spacing, acc):
+    """a_i = -gamma_i kappa_i n_i / (rho_i d) on surface particles, 0 elsewhere (m s-2)."""
+    for i in prange(kind.shape[0]):
+        acc[i, 0] = 0.0
+        acc[i, 1] = 0.0
+        if kind[i] == FLUID and flags[i] == 1:
+            pl = gamma[i] * kappa[i]
+            acc[i, 0] = -pl * normal[i, 0] / (rho[i] * spacing)
+            acc[i, 1] = -pl * normal[i, 1] / (rho[i] * spacing)
+
+
+def capillary_dt_limit(rho, gamma, hk):
+    """Brackbill et al. (1992)'s capillary time-step bound, 0.25 sqrt(rho h^3 / (2 pi gamma)) [s]
+    (with the kernel scale h_k as the resolved length; Morris 2000 uses the same for SPH)."""
+    if gamma <= 0.0:
+        return float("inf")
+    return 0.25 * math.sqrt(rho * hk ** 3 / (2.0 * math.pi * gamma))

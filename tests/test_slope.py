@@ -1,0 +1,49 @@
+"""The slope case, short and coarse: the release moves down the plate, nothing
+crosses the plate, the tilt is the case's angle, and the metric module's
+Huppert comparison is the formula of reference_data (independently evaluated)."""
+import math
+
+import numpy as np
+import pytest
+
+from sphbench.cases import load_case
+from sphbench.metrics.slope import front_series
+from sphbench.runner import run_one
+from sphbench.scene_builder import build_scene
+
+
+@pytest.fixture(scope="module")
+def short_slope(tmp_path_factory):
+    # d = 1 mm (10 across the block), t = 0.2 s
+    case = load_case("slope", ["time.end=0.2", "metrics.fit_window=[0.1,0.2]"])
+    run = case.runs({"resolution": 10, "theta_deg": 19.5, "paper_dt": 0})[0]
+    return run_one(run, out_dir=tmp_path_factory.mktemp("runs"), progress=False)
+
+
+def test_gravity_is_tilted_by_the_plate_angle():
+    run = load_case("slope").runs({"theta_deg": 26.3, "paper_dt": 0, "resolution": 10})[0]
+    gx, gy = build_scene(run).gravity
+    assert math.degrees(math.atan2(gx, -gy)) == pytest.approx(26.3)
+    assert math.hypot(gx, gy) == pytest.approx(9.8)
+
+
+def test_short_slope_front_moves_downslope_and_nothing_crosses_the_plate(short_slope):
+    ds = short_slope.dataset
+    assert ds.attrs["status"] == "ok"
+    t, xf = front_series(ds)
+    # starts at the block's end (50 mm + half a spacing) and advances monotonically
+    assert xf[0] == pytest.approx(0.050, abs=1e-3)
+    assert np.all(np.diff(xf) > 0)
+    assert xf[-1] > 0.08
+    assert float(ds["wall_crossings"]) == 0
+    fluid = ds["kind"].values == 0
+    # the plate is y = 0 (the fluid starts d/2 above it): no fluid particle below it
+    assert ds["y"].values[:, fluid].min() > 0.0
+
+
+def test_huppert_metric_is_reference_formula(short_slope):
+    ds = short_slope.dataset
+    t, xf = front_series(ds)
+    A = np.count_nonzero(ds["kind"].values == 0) * float(ds.attrs["spacing_m"]) ** 2
+    xn = (9 * A ** 2 * 9.8 * math.sin(math.radians(19.5)) / (4 * 98.0e-6) * t[-1]) ** (1 / 3)
+    assert float(ds["huppert_rel_dev_final"]) == pytest.approx((xf[-1] - xn) / xn, rel=1e-9)

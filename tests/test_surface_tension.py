@@ -90,12 +90,16 @@ def test_disc_surface_layer_is_one_layer_and_curvature_is_near_one_over_R():
     assert np.all(np.einsum("ij,ij->i", radial, normal[flags == 1]) > 0.8)
     kappa = np.zeros(len(pos))
     status = np.zeros(len(pos), np.int64)
-    surface_curvature(pos, kind, flags, normal, start, index, 2 * hk, kappa, status)
+    length = np.zeros(len(pos))
+    surface_curvature(pos, kind, flags, normal, start, index, 2 * hk, kappa, status, length)
     k = kappa[flags == 1]
     assert np.all(k > 0)                                    # convex everywhere
     assert np.all(np.abs(k * R - 1.0) < 0.05)
     # Laplace acceleration points inward
     acc = np.zeros_like(pos)
-    laplace_acceleration(kind, flags, normal, kappa, np.full(len(pos), 0.072), np.full(len(pos), 1000.0), d, acc)
+    # each rim particle stands for its share of the perimeter
+    assert np.sum(length[flags == 1]) == pytest.approx(2 * np.pi * R, rel=0.01)
+    mass = np.full(len(pos), 1000.0 * d * d)
+    laplace_acceleration(kind, flags, normal, kappa, length, np.full(len(pos), 0.072), mass, acc)
     assert np.all(np.einsum("ij,ij->i", acc[flags == 1], radial) < 0)
     assert np.all(acc[flags == 0] == 0)

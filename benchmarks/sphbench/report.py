@@ -104,6 +104,12 @@ def write_case_report(case_name: str, runs_dir: Path = RUNS_DIR, out_dir: Path |
             figures.append(plots.hydrostatic_profile(ds, run0, out / f"pressure_profile_{ds.attrs['backend']}_{tag}.png"))
         figures.append(plots.speed_against_error(rows, "pressure_l2_of_time_mean", out / "speed_against_error.png",
                                                  "hydrostatic: wall time against pressure error"))
+    if case.reference in ("slope", "drop") and ok:
+        from .slope_figures import case_figures
+        pairs = [(ds, case.runs(json.loads(ds.attrs.get("sweep_point", "{}")))[0]) for ds in ok]
+        more, lines = case_figures(case.reference, pairs, out)
+        figures += more
+        md += lines + [""]
     md += [f"![{f.stem}]({f.name})" for f in figures]
     (out / "summary.md").write_text("\n".join(md) + "\n")
     return out

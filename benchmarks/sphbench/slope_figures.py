@@ -177,3 +177,68 @@ def drop_oscillation(results: list[tuple[xr.Dataset, object]], path: Path) -> Pa
     ax.legend(fontsize=8)
     ax.set_title("elliptical drop: mode-2 oscillation", fontsize=10)
     return _save(fig, path)
+
+
+def slope_ordering(results: list[tuple[xr.Dataset, object]], after: float = 0.2) -> dict:
+    """The seed's qualitative finding: L larger at larger theta at every output time
+    after ``after`` [s].  Over the runs at one spacing and dt rule; returns
+    {"holds": bool, "violations": [(t, theta_low, theta_high), ...], "angles": [...]}."""
+    series = {}
+    for ds, run in results:
+        t, xf = slope_metrics.front_series(ds)
+        series[_theta_deg(ds)] = (t, xf)
+    angles = sorted(series)
+    violations = []
+    for lo, hi in zip(angles[:-1], angles[1:]):
+        t_lo, x_lo = series[lo]
+        t_hi, x_hi = series[hi]
+        n = min(len(t_lo), len(t_hi))
+        for k in range(n):
+            if t_lo[k] > after + 1e-12 and not x_hi[k] > x_lo[k]:
+                violations.append((float(t_lo[k]), lo, hi))
+    return {"holds": not violations and len(angles) > 1, "violations": violations, "angles": angles}
+
+
+def case_figures(reference: str, results: list[tuple[xr.Dataset, object]], out: Path) -> tuple[list[Path], list[str]]:
+    """Figures and Markdown lines of the slope and drop references (``results``:
+    finished (dataset, run) pairs of one case)."""
+    figs: list[Path] = []
+    lines: list[str] = []
+    if not results:
+        return figs, lines
+    if reference == "slope":
+        def params(ds):
+            return json.loads(ds.attrs["sweep_point"])
+        seed = [(ds, r) for ds, r in results if abs(float(ds.attrs["spacing_m"]) - 5e-4) < 1e-9]
+        for rule, label in ((0, "guard dt"), (1, "paper dt")):
+            sel = [(ds, r) for ds, r in seed if int(params(ds).get("paper_dt", 0)) == rule]
+            if not sel:
+                continue
+            figs.append(front_against_huppert(sel, out / f"front_L_{label.replace(' ', '_')}.png",
+                                              f"slope, d = 0.5 mm, {label}: L(t) against Huppert (1982)"))
+            order = slope_ordering(sel)
+            lines.append(f"- {label}: L larger at larger theta at every output time after 0.2 s "
+                         f"(angles {', '.join(f'{a:g}' for a in order['angles'])}): "
+                         + ("**holds**" if order["holds"] else
+                            f"**does not hold** ({len(order['violations'])} violations, first at t = "
+                            f"{order['violations'][0][0]:g} s between {order['violations'][0][1]:g} and "
+                            f"{order['violations'][0][2]:g} deg)" if order["violations"] else "needs two angles"))
+        mid = [(ds, r) for ds, r in seed if abs(_theta_deg(ds) - 19.5) < 1e-9 and int(params(ds).get("paper_dt", 0)) == 0]
+        if mid:
+            ds = mid[0][0]
+            figs.append(slope_snapshots(ds, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5], out / "snapshots_19.5deg.png",
+                                        "slope 19.5 deg, d = 0.5 mm: particles (blue oil, grey plate)"))
+            gif = slope_animation(ds, out / "slope_19.5deg.gif")
+            lines.append(f"- animation: [{gif.name}]({gif.name})")
+        fine = [(ds, r) for ds, r in results if abs(_theta_deg(ds) - 19.5) < 1e-9]
+        if len({float(ds.attrs['spacing_m']) for ds, _ in fine}) > 1:
+            figs.append(front_against_huppert([(ds, r) for ds, r in fine if int(params(ds).get("paper_dt", 0)) == 0],
+                                              out / "front_L_resolution.png",
+                                              "slope 19.5 deg: L(t) at d = 0.5 and 0.25 mm"))
+    elif reference == "drop":
+        kind = results[0][1].case.metrics.get("kind", "rest")
+        if kind == "rest":
+            figs.append(drop_pressure(results, out / "pressure_jump.png"))
+        else:
+            figs.append(drop_oscillation(results, out / "oscillation.png"))
+    return figs, lines

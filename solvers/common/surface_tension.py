@@ -38,12 +38,15 @@ What the seed leaves open, and what is done here:
   a particle (the correction's pressure is a numerical device, the physical
   pressure is recovered afterwards), so the Laplace pressure enters as the
   force it exerts on the surface layer: the jump p_l across the interface acts
-  on the layer's area, d per surface particle (per unit depth), along -n:
-  a_i = -p_l,i n_i / (rho_i d).  Summed over the layer this is exactly the
+  on the length of surface l_i each surface particle stands for (per unit
+  depth), along -n:  a_i = -p_l,i l_i n_i / m_i, with l_i the mean spacing of
+  the layer along the fitted curve.  Summed over the layer this is exactly the
   CSF force gamma kappa n delta_s (Brackbill et al. 1992) with the surface delta
   spread over one particle layer; the incompressibility correction then holds
   the interior at the pressure that balances it (checked on a drop at rest
-  against Young-Laplace, ``benchmarks/cases/drop_at_rest.toml``).
+  against Young-Laplace, ``benchmarks/cases/drop_at_rest.toml``).  With l_i = d
+  instead (one spacing per surface particle) the drop's pressure came out 5 %
+  low at R0 = 20 d: its rim held 112-122 layer particles for 126 d of perimeter.
 """
 import math
 
@@ -220,13 +223,20 @@ def fit_curvature(xi, eta, m, fit_radius):
 
 
 @njit(cache=True, parallel=True)
-def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa, fit_status):
-    """Signed curvature of every flagged surface particle (0 elsewhere).
+def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa, fit_status, length):
+    """Signed curvature of every flagged surface particle (0 elsewhere), and the
+    length of surface each one stands for.
 
+    The fit takes the surface neighbours within ``fit_radius`` on the same side
+    (n_i . n_j > 0: the far side of a thin sheet or filament is not the same
+    surface).  ``length[i]`` is the arc length of the fitted curve between the
+    outermost fit points divided by the number of gaps (the mean spacing of the
+    layer along the surface; d on a lattice), 0 for isolated particles.
     ``fit_status``: -1 not a surface particle, 0 circle fit, 1 flat, 2 isolated."""
     n = pos.shape[0]
     for i in prange(n):
         kappa[i] = 0.0
+        length[i] = 0.0
         fit_status[i] = -1
         if kind[i] != FLUID or flags[i] == 0:
             continue
@@ -239,6 +249,8 @@ def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa,
             j = index[k]
             if kind[j] != FLUID or flags[j] == 0 or m >= MAX_FIT_POINTS:
                 continue
+            if normal[j, 0] * nx + normal[j, 1] * ny <= 0.0:
+                continue
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
             if dx * dx + dy * dy < fit_radius * fit_radius:
@@ -246,6 +258,18 @@ def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa,
                 eta[m] = dx * nx + dy * ny
                 m += 1
         kappa[i], fit_status[i] = fit_curvature(xi, eta, m, fit_radius)
+        if m >= 2:
+            lo = 0.0
+            hi = 0.0
+            for k in range(m):
+                lo = min(lo, xi[k])
+                hi = max(hi, xi[k])
+            k_abs = abs(kappa[i])
+            if k_abs * hi < 1.0 and k_abs * -lo < 1.0 and k_abs > 0.0:
+                arc = (math.asin(hi * k_abs) - math.asin(lo * k_abs)) / k_abs
+            else:
+                arc = hi - lo
+            length[i] = arc / (m - 1)
 
 
 @njit(cache=True, parallel=True)
@@ -281,17 +305,18 @@ def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work
 
 @njit(cache=True)
 def surface_curvature_field(pos, kind, start, index, hk, threshold, fit_radius, smoothing,
-                            flags, normal, kappa, fit_status):
+                            flags, normal, kappa, fit_status, length):
     """The whole surface-tension geometry of one step: the surface layer and its
     normals (from the solver's neighbour list), then the curvature fit over the
     surface particles alone, within ``fit_radius`` (which may exceed the kernel
     support: a list of surface-surface pairs is built for it), then
     ``smoothing`` passes of kernel averaging.  Fills ``flags``, ``normal``,
-    ``kappa`` and ``fit_status`` for every row."""
+    ``kappa``, ``fit_status`` and ``length`` for every row."""
     surface_layer(pos, kind, start, index, hk, threshold, flags, normal)
     idx = np.flatnonzero(flags)
     m = idx.shape[0]
     kappa[:] = 0.0
+    length[:] = 0.0
     fit_status[:] = -1
     if m == 0:
         return
@@ -307,25 +332,30 @@ def surface_curvature_field(pos, kind, start, index, hk, threshold, fit_radius, 
     s_start, s_index = build_neighbour_list(sub_pos, sub_kind, max(fit_radius, 2.0 * hk))
     sub_kappa = np.zeros(m)
     sub_status = np.zeros(m, dtype=np.int64)
-    surface_curvature(sub_pos, sub_kind, sub_flags, sub_normal, s_start, s_index, fit_radius, sub_kappa, sub_status)
+    sub_length = np.zeros(m)
+    surface_curvature(sub_pos, sub_kind, sub_flags, sub_normal, s_start, s_index, fit_radius, sub_kappa, sub_status,
+                      sub_length)
     work = np.zeros(m)
     for _ in range(smoothing):
         smooth_curvature(sub_pos, sub_kind, sub_flags, sub_status, s_start, s_index, hk, sub_kappa, work)
     for a in range(m):
         kappa[idx[a]] = sub_kappa[a]
         fit_status[idx[a]] = sub_status[a]
+        length[idx[a]] = sub_length[a]
 
 
 @njit(cache=True, parallel=True)
-def laplace_acceleration(kind, flags, normal, kappa, gamma, rho, spacing, acc):
-    """a_i = -gamma_i kappa_i n_i / (rho_i d) on surface particles, 0 elsewhere (m s-2)."""
+def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
+    """a_i = -gamma_i kappa_i l_i n_i / m_i on surface particles, 0 elsewhere (m s-2):
+    the pressure jump p_l = gamma kappa on the length l_i of surface the particle
+    stands for (per unit depth)."""
     for i in prange(kind.shape[0]):
         acc[i, 0] = 0.0
         acc[i, 1] = 0.0
         if kind[i] == FLUID and flags[i] == 1:
-            pl = gamma[i] * kappa[i]
-            acc[i, 0] = -pl * normal[i, 0] / (rho[i] * spacing)
-            acc[i, 1] = -pl * normal[i, 1] / (rho[i] * spacing)
+            f = gamma[i] * kappa[i] * length[i] / mass[i]
+            acc[i, 0] = -f * normal[i, 0]
+            acc[i, 1] = -f * normal[i, 1]
 
 
 def capillary_dt_limit(rho, gamma, hk):

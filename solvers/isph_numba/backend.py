@@ -140,6 +140,7 @@ class ISPHNumba(Backend):
         st_normal = np.zeros((n_st, 2))
         kappa = np.zeros(n_st)
         fit_status = np.zeros(n_st, dtype=np.int64)
+        st_length = np.zeros(n_st)
         st_acc = np.zeros((n_st, 2))
         inv = np.empty_like(order)
         inv[order] = np.arange(len(order))
@@ -205,7 +206,8 @@ class ISPHNumba(Backend):
                 bool(opts["wall_pressure_gravity"]), bool(opts["compression_rate_limit"]),
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
-                diag["guard"], tension, gamma, d, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]), st_flags, st_normal, kappa, fit_status, st_acc)
+                diag["guard"], tension, gamma, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]),
+                st_flags, st_normal, kappa, fit_status, st_length, st_acc)
             rebuilds += nr
             t = k * dt
             take_frame(t)

@@ -15,6 +15,7 @@ REFERENCES = {
     "slope": "sphbench.metrics.slope",
     "stefan": "sphbench.metrics.stefan",
     "freezing": "sphbench.metrics.freezing",
+    "freezing_slope": "sphbench.metrics.freezing_slope",
 }
 
 

@@ -18,11 +18,15 @@ def wall_crossings(ds: xr.Dataset) -> int:
     face (negative signed distance while their projection lies on the face).
 
     The faces come from the dataset's ``walls`` attribute (start, end, inward normal).
+    "Behind" counts only up to the wall's thickness (its layers of particles), as the
+    backend's safety net does: the far face of a solid wall block has the fluid
+    beyond the block behind it, not inside it.
     """
     walls = json.loads(ds.attrs.get("walls", "[]"))
     f = fluid(ds)
     x = f["x"].values
     y = f["y"].values
+    depth = _wall_thickness(ds)
     crossed = np.zeros(x.shape[1], bool)
     for w in walls:
         (x0, y0), (x1, y1), (nx, ny) = w["start"], w["end"], w["normal"]
@@ -30,8 +34,23 @@ def wall_crossings(ds: xr.Dataset) -> int:
         length2 = tx * tx + ty * ty
         s = ((x - x0) * tx + (y - y0) * ty) / length2
         dist = (x - x0) * nx + (y - y0) * ny
-        crossed |= np.any((dist < 0) & (s > 0) & (s < 1), axis=0)
+        crossed |= np.any((dist < 0) & (dist > -depth) & (s > 0) & (s < 1), axis=0)
     return int(crossed.sum())
+
+
+def _wall_thickness(ds: xr.Dataset) -> float:
+    """Thickness [m] of the walls: their layers (``[geometry] wall_layers``, "auto" =
+    ceil(support radius / d) as the scene builder does) times the spacing."""
+    import math
+    d = float(ds.attrs["spacing_m"])
+    resolved = json.loads(ds.attrs.get("resolved_parameters", "{}"))
+    layers = resolved.get("geometry", {}).get("wall_layers", "auto")
+    if layers != "auto":
+        return int(layers) * d
+    num = resolved.get("numerics", {})
+    h = float(num.get("h_factor", 2.0)) * d
+    support = 2.0 * (h if num.get("kernel_support", "2h") == "2h" else 0.5 * h)
+    return math.ceil(support / d - 1e-9) * d
 
 
 def window(ds: xr.Dataset, t0: float, t1: float) -> xr.Dataset:

@@ -177,64 +177,96 @@ def stefan_front_and_profile(datasets: list[xr.Dataset], path: Path, title: str 
 PHASE_COLOURS = {"liquid": "tab:blue", "frozen": "tab:cyan", "wall": "0.45"}
 
 
-def _phase_scatter(ax, ds, k, s=2.0):
+def _phase_window(ds):
+    """(x0, x1, y0, y1) [m] around the fluid over the whole run, three spacings of wall below."""
+    f = fluid(ds)
+    d = float(ds.attrs["spacing_m"])
+    x, y = f["x"].values, f["y"].values
+    return (float(np.nanmin(x)) - 4 * d, float(np.nanmax(x)) + 4 * d, float(np.nanmin(y)) - 4 * d,
+            float(np.nanmax(y)) + 4 * d)
+
+
+def _phase_scatter(ax, ds, k, window, s=1.0):
     kind = ds["kind"].values
     x, y = ds["x"].values[k], ds["y"].values[k]
     f = ds["liquid_fraction"].values[k]
-    wall = kind == 1
+    inside = (x > window[0]) & (x < window[1]) & (y > window[2]) & (y < window[3])
+    wall = (kind == 1) & inside
     frozen = (kind == 0) & (f < 0.5)
     liquid = (kind == 0) & ~frozen
     for name, sel in (("wall", wall), ("liquid", liquid), ("frozen", frozen)):
-        ax.scatter(x[sel], y[sel], s=s, c=PHASE_COLOURS[name], lw=0, label=name)
-    ax.set_aspect("equal")
-    ax.set_title(f"t = {ds['time'].values[k]:.2f} s", fontsize=9)
+        ax.scatter(x[sel] * 1e3, y[sel] * 1e3, s=s, c=PHASE_COLOURS[name], lw=0, label=name)
+    ax.set_xlim(window[0] * 1e3, window[1] * 1e3)
+    ax.set_ylim(window[2] * 1e3, window[3] * 1e3)
+    ax.text(0.995, 0.8, f"t = {ds['time'].values[k]:.2f} s", transform=ax.transAxes, ha="right", fontsize=8)
+    ax.tick_params(labelsize=7)
 
 
 def freezing_snapshots(ds: xr.Dataset, times: list[float], path: Path, title: str = "",
                        window: tuple[float, float, float, float] | None = None) -> Path:
-    """Particles at the frames nearest ``times`` in three colours: liquid, frozen
-    (liquid fraction < 1/2) and wall, as the seed's Fig. 8.  ``window`` = (x0, x1, y0, y1)."""
+    """Particles at the frames nearest ``times``, one row each, in three colours: liquid,
+    frozen (liquid fraction < 1/2) and wall, as the seed's Fig. 8; axes in mm, not to
+    scale (y stretched); ``window`` = (x0, x1, y0, y1) [m] (default: around the fluid)."""
+    window = window or _phase_window(ds)
     n = len(times)
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.6 * n + 0.6), squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 0.95 * n + 0.8), sharex=True, squeeze=False)
     for ax, t in zip(axes[:, 0], times):
-        k = int(np.argmin(np.abs(ds["time"].values - t)))
-        _phase_scatter(ax, ds, k)
-        if window:
-            ax.set_xlim(*window[:2])
-            ax.set_ylim(*window[2:])
-    axes[0, 0].legend(fontsize=7, markerscale=4, loc="upper right")
-    axes[-1, 0].set_xlabel("x [m]")
-    if title:
-        fig.suptitle(title, fontsize=10)
+        _phase_scatter(ax, ds, int(np.argmin(np.abs(ds["time"].values - t))), window)
+        ax.set_ylabel("y [mm]", fontsize=8)
+    axes[0, 0].legend(fontsize=7, markerscale=5, loc="upper center", ncol=3, frameon=False)
+    axes[-1, 0].set_xlabel("x [mm] (y stretched)")
+    fig.suptitle(title or f"{ds.attrs.get('run_id', '')}: liquid, frozen and wall particles", fontsize=10)
     return _save(fig, path)
 
 
 def freezing_animation(ds: xr.Dataset, path: Path, fps: int = 10,
                        window: tuple[float, float, float, float] | None = None) -> Path:
-    """Every frame in the three colours of :func:`freezing_snapshots`, as a GIF."""
+    """Every frame in the three colours of :func:`freezing_snapshots`, as a GIF
+    (written to a temporary name and renamed)."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    fig, ax = plt.subplots(figsize=(8, 2.6))
+    window = window or _phase_window(ds)
+    fig, ax = plt.subplots(figsize=(9, 1.8))
 
     def draw(k):
         ax.clear()
-        _phase_scatter(ax, ds, k)
-        if window:
-            ax.set_xlim(*window[:2])
-            ax.set_ylim(*window[2:])
-        ax.legend(fontsize=7, markerscale=4, loc="upper right")
+        _phase_scatter(ax, ds, k, window)
+        ax.legend(fontsize=7, markerscale=5, loc="upper center", ncol=3, frameon=False)
+        ax.set_xlabel("x [mm] (y stretched)", fontsize=8)
 
     anim = FuncAnimation(fig, draw, frames=ds.sizes["time"])
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps))
+    tmp = path.with_suffix(".tmp.gif")
+    anim.save(tmp, writer=PillowWriter(fps=fps), dpi=90)
     plt.close(fig)
+    tmp.replace(path)
     return path
 
 
+def freezing_front_against_isothermal(freezing_ds: xr.Dataset, isothermal_ds: xr.Dataset | None, exit_x: float,
+                                      path: Path, title: str = "") -> Path:
+    """L(t) = front - exit_x of a freezing run beside the isothermal run's (the slope
+    case's front, :func:`sphbench.metrics.slope.front_series`)."""
+    from .metrics import slope
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for ds, label in ((freezing_ds, "freezing (plate 0 K)"), (isothermal_ds, "isothermal")):
+        if ds is None:
+            continue
+        t, xf = slope.front_series(ds)
+        ax.plot(t, 1e3 * (xf - exit_x), label=f"{label}: {ds.attrs.get('run_id', '')}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("L = front - tank exit [mm]")
+    ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return _save(fig, path)
+
+
 def freezing_history(ds: xr.Dataset, path: Path, times: list[float], wall_origin=(0.0, 0.0),
-                     wall_direction=(1.0, 0.0), title: str = "") -> Path:
+                     wall_direction=(1.0, 0.0), title: str = "", bins: int = 10) -> Path:
     """Frozen mass fraction against time (left) and the frozen-layer thickness along a
-    wall at ``times`` (right); see :mod:`sphbench.metrics.freezing`."""
+    wall at ``times``, in bins of ``bins`` spacings (right); see :mod:`sphbench.metrics.freezing`."""
     from .metrics import freezing
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.5))
@@ -243,7 +275,7 @@ def freezing_history(ds: xr.Dataset, path: Path, times: list[float], wall_origin
     ax1.set_ylabel("frozen mass fraction")
     for t in times:
         k = int(np.argmin(np.abs(ds["time"].values - t)))
-        s, th = freezing.frozen_layer_thickness(ds, k, wall_origin, wall_direction)
+        s, th = freezing.frozen_layer_thickness(ds, k, wall_origin, wall_direction, bins=bins)
         ax2.plot(1e3 * s, 1e3 * th, label=f"t = {ds['time'].values[k]:.2f} s")
     ax2.set_xlabel("distance along the wall [mm]")
     ax2.set_ylabel("frozen layer thickness [mm]")

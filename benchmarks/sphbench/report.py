@@ -110,6 +110,11 @@ def write_case_report(case_name: str, runs_dir: Path = RUNS_DIR, out_dir: Path |
         more, lines = case_figures(case.reference, pairs, out)
         figures += more
         md += lines + [""]
+    if case.reference in ("stefan", "freezing_slope") and ok:
+        from .thermal_figures import case_figures as thermal_figures
+        more, lines = thermal_figures(case.reference, ok, out, runs_dir)
+        figures += more
+        md += lines + [""]
     md += [f"![{f.stem}]({f.name})" for f in figures]
     (out / "summary.md").write_text("\n".join(md) + "\n")
     return out

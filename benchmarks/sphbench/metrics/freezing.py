@@ -9,7 +9,7 @@ its metrics, and plots can use them.
 * frozen fraction: the frozen share of the liquid's mass, sum m (1 - f) / sum m,
   over the particles that started as fluid;
 * frozen-layer thickness along a wall: the frozen volume per unit length of
-  the wall in bins one spacing wide, sum V (1 - f) / bin width, measured from the
+  the wall in bins a few spacings wide, sum V (1 - f) / bin width, measured from the
   wall along its normal (the layer's mean thickness, insensitive to how a
   particle is placed in the layer).
 
@@ -37,13 +37,13 @@ def frozen_fraction(ds) -> np.ndarray:
 
 
 def frozen_layer_thickness(ds, frame: int = -1, origin=(0.0, 0.0), direction=(1.0, 0.0),
-                           length: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                           length: float | None = None, bins: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(s, thickness): frozen volume per unit length along a straight wall starting at
-    ``origin`` with unit tangent ``direction``, in bins one spacing wide (s the bin
+    ``origin`` with unit tangent ``direction``, in bins ``bins`` spacings wide (s the bin
     centres along the wall) [m].  Particles behind the wall or beyond ``length`` are
     left out."""
     f = fluid(ds)
-    d = float(ds.attrs["spacing_m"])
+    d = float(ds.attrs["spacing_m"]) * bins
     rho0 = float(json.loads(ds.attrs["materials"])[0]["density"])
     vol = f["mass"].values / rho0
     x = f["x"].values[frame] - origin[0]
@@ -55,7 +55,7 @@ def frozen_layer_thickness(ds, frame: int = -1, origin=(0.0, 0.0), direction=(1.
     if length is None:
         length = float(s.max()) + d
     nb = max(int(np.ceil(length / d)), 1)
-    keep = (s >= 0) & (s < nb * d) & (n >= -0.5 * d)
+    keep = (s >= 0) & (s < nb * d) & (n >= -0.5 * d / bins)
     idx = np.floor(s[keep] / d).astype(int)
     thick = np.bincount(idx, weights=frozen[keep], minlength=nb)[:nb] / d
     return (np.arange(nb) + 0.5) * d, thick

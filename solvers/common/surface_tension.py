@@ -358,6 +358,34 @@ def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
             acc[i, 1] = -f * normal[i, 1]
 
 
+@njit(cache=True)
+def remove_net_force(kind, flags, mass, acc):
+    """Subtract the net capillary force, shared equally among the surface particles.
+
+    For a free liquid body (a surface that closes on itself, no wall) the exact
+    capillary force has no resultant (the integral of kappa n ds over a closed curve
+    vanishes); the fit's particle-scale noise leaves one, which pushes the body off
+    (an elliptical water drop at R0 = 10 d: its centre drifted 0.4 R0 in 0.3 s).
+    Where a surface meets a wall the resultant is the contact-line force and is not
+    zero: the backend refuses this on scenes with walls."""
+    fx = 0.0
+    fy = 0.0
+    count = 0
+    for i in range(kind.shape[0]):
+        if kind[i] == FLUID and flags[i] == 1:
+            fx += mass[i] * acc[i, 0]
+            fy += mass[i] * acc[i, 1]
+            count += 1
+    if count == 0:
+        return
+    fx /= count
+    fy /= count
+    for i in range(kind.shape[0]):
+        if kind[i] == FLUID and flags[i] == 1:
+            acc[i, 0] -= fx / mass[i]
+            acc[i, 1] -= fy / mass[i]
+
+
 def capillary_dt_limit(rho, gamma, hk):
     """Brackbill et al. (1992)'s capillary time-step bound, 0.25 sqrt(rho h^3 / (2 pi gamma)) [s]
     (with the kernel scale h_k as the resolved length; Morris 2000 uses the same for SPH)."""

@@ -59,6 +59,8 @@ class ISPHNumba(Backend):
         "time_integrator": ("jameson-rk4", "explicit terms: 'jameson-rk4' (seed) or 'euler'"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings"),
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
+        "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
+                                "only: a closed surface has none)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
     }
 
@@ -75,6 +77,7 @@ class ISPHNumba(Backend):
         _check_choice(opts, "time_integrator", ("jameson-rk4", "euler"))
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
+        _check_choice(opts, "capillary_net_force", ("keep", "remove"))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
                                 ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False),
                                 ("curvature_fit_radius", 0.0, True)):
@@ -125,6 +128,7 @@ class ISPHNumba(Backend):
         av_c = alpha * hk / (math.sqrt(2.0) * dt)   # sound speed of one correction pass per step
         # surface tension (only allocated and computed when the case asks for it)
         tension = "surface_tension" in scene.physics
+        balance = tension and opts["capillary_net_force"] == "remove"
         if tension:
             missing = sorted({scene.materials[m].name for m in set(mat.tolist())
                               if scene.materials[m].surface_tension is None})
@@ -132,6 +136,10 @@ class ISPHNumba(Backend):
                 raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
                                          f"{', '.join(missing)} (materials.toml key surface_tension)")
             gamma = np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
+            if opts["capillary_net_force"] == "remove" and np.any(kind != FLUID):
+                raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
+                                         "bodies (a closed surface); this scene has walls, where the net capillary "
+                                         "force is the contact-line force: use 'keep'")
             n_st = len(pos)
         else:
             gamma = np.zeros(1)
@@ -207,7 +215,7 @@ class ISPHNumba(Backend):
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"], tension, gamma, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]),
-                st_flags, st_normal, kappa, fit_status, st_length, st_acc)
+                balance, st_flags, st_normal, kappa, fit_status, st_length, st_acc)
             rebuilds += nr
             t = k * dt
             take_frame(t)

@@ -103,6 +103,9 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         backend.resolved_options(scene)      # option errors before anything runs
     key = run_key(run, backend.name, backend.version, options)
     path = result_path(run, backend.name, key, out_dir)
+    # provenance of the code that runs, taken before it runs (the tree may change meanwhile)
+    sources = source_hash()
+    env = environment()
     cb = Progress(f"{run.run_id} on {backend.name}") if progress else None
     t0 = time.perf_counter()
     status, message = "ok", ""
@@ -121,13 +124,13 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         "case_description": run.case.description, "reference": run.case.reference,
         "resolved_parameters": run.resolved(), "sweep_point": run.sweep_point,
         "backend": backend.name, "backend_version": backend.version, "backend_options": options,
-        "run_key": key, "source_hash": source_hash(), "status": status, "status_message": message,
+        "run_key": key, "source_hash": sources, "status": status, "status_message": message,
         "wall_time_s": wall, "steps": int(out.info.get("steps", len(out.step_times))),
         "spacing_m": scene.spacing, "n_particles": scene.n_particles, "n_fluid": scene.n_fluid,
         "physics_modules": sorted(scene.physics),
         "materials": [dataclasses.asdict(m) for m in scene.materials],
         "walls": [dataclasses.asdict(w) for w in scene.walls],
-        **environment(),
+        **env,
     }
     ds = to_dataset(scene, out, attrs)
     write_atomic(ds, path)                   # the run is safe on disk before any comparison

@@ -54,7 +54,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import w_m4
+from .kernels import dw_m4, dw_m4_tc, w_m4
 from .neighbours import build_neighbour_list
 
 FLAT_LIMIT = 1.0e-3        # |kappa| * fit_radius below which the surface counts as flat
@@ -356,6 +356,58 @@ def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
             f = gamma[i] * kappa[i] * length[i] / mass[i]
             acc[i, 0] = -f * normal[i, 0]
             acc[i, 1] = -f * normal[i, 1]
+
+
+@njit(cache=True, parallel=True)
+def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, start, index, hk, grad_mode, acc):
+    """The Laplace pressure as the pressure of the missing gas side, in the
+    solver's own pressure operator: a_i = (2 p_l,i / rho_i) sum_j (m_j/rho_j) grad_i W_ij.
+
+    A uniform pressure P in the symmetric pressure force -sum_j m_j (p_i/rho_i^2 +
+    p_j/rho_j^2) grad_i W_ij pushes the particles near a free surface outward by
+    exactly -(2P/rho_i) sum_j (m_j/rho_j) grad_i W_ij (their kernel is truncated on
+    the gas side); this force is its opposite with P = p_l, so a liquid held at the
+    Laplace pressure is in equilibrium particle by particle, the second and third
+    layers included (not only the outermost one).  p_l,i is gamma times the kernel
+    average of the fitted curvature of the surface-layer particles within the
+    support (fluid particles with none take 0; deep in the liquid the gradient sum
+    vanishes anyway).  Wall neighbours fill the kernel like fluid ones.
+    ``grad_mode`` is the correction's kernel gradient (0 M4, 1 Thomas-Couchman)."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    for i in prange(n):
+        acc[i, 0] = 0.0
+        acc[i, 1] = 0.0
+        if kind[i] != FLUID:
+            continue
+        # local Laplace pressure from the surface layer around i
+        sw = 0.0
+        sk = 0.0
+        if flags[i] == 1:
+            sw = w_m4(0.0, hk)
+            sk = sw * kappa[i]
+        gx = 0.0
+        gy = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r >= support or r == 0.0:
+                continue
+            if kind[j] == FLUID and flags[j] == 1:
+                w = w_m4(r, hk)
+                sw += w
+                sk += w * kappa[j]
+            dw = dw_m4_tc(r, hk) if grad_mode == 1 else dw_m4(r, hk)
+            f = mass[j] / rho[j] * dw / r
+            gx += f * dx
+            gy += f * dy
+        if sw <= 0.0:
+            continue
+        pl = gamma[i] * sk / sw
+        acc[i, 0] = 2.0 * pl / rho[i] * gx
+        acc[i, 1] = 2.0 * pl / rho[i] * gy
 
 
 @njit(cache=True)

@@ -27,6 +27,7 @@ from .variants import VARIANTS, resolve_variant
 VERSION = "0.1.0"
 _SURFACE_MODES = {"rho0": 0, "interior-mean": 1, "summation": 2}
 _GRAD_MODES = {"m4": 0, "thomas-couchman": 1}
+_CAP_MODES = {"layer": 0, "kernel-gradient": 1}
 
 _STATUS_TEXT = {
     stepper.STATUS_NONFINITE: "non-finite position or velocity",
@@ -61,6 +62,9 @@ class ISPHNumba(Backend):
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
                                 "only: a closed surface has none)"),
+        "capillary_force": ("layer", "surface tension: how p_l acts: 'layer' (-p_l l n / m on the outermost layer, "
+                            "CSF over one layer) or 'kernel-gradient' (the opposite of the solver's pressure force of "
+                            "a uniform p_l: the near-surface layers in equilibrium at p_l)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
     }
 
@@ -78,6 +82,7 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
+        _check_choice(opts, "capillary_force", tuple(_CAP_MODES))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
                                 ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False),
                                 ("curvature_fit_radius", 0.0, True)):
@@ -215,7 +220,7 @@ class ISPHNumba(Backend):
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"], tension, gamma, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]),
-                balance, st_flags, st_normal, kappa, fit_status, st_length, st_acc)
+                balance, _CAP_MODES[opts["capillary_force"]], st_flags, st_normal, kappa, fit_status, st_length, st_acc)
             rebuilds += nr
             t = k * dt
             take_frame(t)

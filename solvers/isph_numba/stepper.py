@@ -35,7 +35,8 @@ from ..common.density import summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.neighbours import build_neighbour_list, max_displacement
 from ..common.viscosity import viscous_acceleration
-from ..common.surface_tension import laplace_acceleration, remove_net_force, surface_curvature_field
+from ..common.surface_tension import (kernel_gradient_acceleration, laplace_acceleration, remove_net_force,
+                                     surface_curvature_field)
 from ..common.walls import keep_off_wall_faces
 from ..interface import FLUID
 from .density_correction import correct_density, relax_deficit
@@ -140,7 +141,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
             step, step_end, dt, gx, gy, gravity_ramp, hk, skin, alpha, tol, min_iter, max_iter,
             one_sided, surface_mode, use_deficit, surface_threshold, integrator, av_alpha, av_c, viscous,
             grad_mode, wall_gravity, rate_limit, faces, clearance, wall_depth, bounds, d_time, d_dt, d_iter, d_err, d_ke, d_vmax, d_guard,
-            tension, gamma, st_threshold, fit_radius, smoothing, balance, st_flags, st_normal, kappa, fit_status, st_length, st_acc):
+            tension, gamma, st_threshold, fit_radius, smoothing, balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc):
     """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
     the time step is fixed, and output times are whole numbers of steps, because
     eq. (9) divides the correction displacement by dt and a sliver of a step
@@ -174,7 +175,11 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
         if tension:
             surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
                                     st_flags, st_normal, kappa, fit_status, st_length)
-            laplace_acceleration(kind, st_flags, st_normal, kappa, st_length, gamma, mass, st_acc)
+            if cap_mode == 0:
+                laplace_acceleration(kind, st_flags, st_normal, kappa, st_length, gamma, mass, st_acc)
+            else:
+                kernel_gradient_acceleration(pos, kind, st_flags, kappa, gamma, mass, rho, start, index, hk,
+                                             grad_mode, st_acc)
             if balance:
                 remove_net_force(kind, st_flags, mass, st_acc)
         # 1. explicit terms

@@ -23,6 +23,9 @@ Sections (``*`` = required):
 ``[[gates]]``      metric*, max and/or min, why*  (fails when metric > max or < min)
 ``[sweep]``        key = [values...]: one run per value; the key names a
                    parameter or ``resolution``; several keys give the product
+``[benchmark]``    which sweep points ``sphbench bench`` runs and how the report
+                   reads them: quick (CI), default (``make benchmarks``; the full
+                   matrix is the whole [sweep]), primary_metric, snapshot_times
 """
 from __future__ import annotations
 
@@ -35,6 +38,8 @@ STRING = "string"
 BOOL = "boolean"
 VECTOR2 = "vector2"    # [number, number]
 STRING_LIST = "list of strings"
+NUMBER_LIST = "list of numbers"
+SWEEP_POINTS = "table {sweep key = [values]}"
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,17 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "end": Key(NUMBER, "physical end time [s]", required=True, exclusive_minimum=0.0),
         "output_interval": Key(NUMBER, "time between output frames [s] (each frame is taken at the nearest whole step)",
                                required=True, exclusive_minimum=0.0),
+    },
+    "benchmark": {
+        "quick": Key(SWEEP_POINTS, "sweep points of the quick matrix (CI, `sphbench bench --quick`), e.g. "
+                     "{ resolution = [20] }: each value must be in [sweep]; a sweep key not named takes all its "
+                     "values; {} = every sweep point; absent = the case is not in the quick matrix"),
+        "default": Key(SWEEP_POINTS, "sweep points of the default matrix (`make benchmarks`), same form; "
+                       "absent = the first point of the sweep (the `sphbench run CASE` run)"),
+        "primary_metric": Key(STRING, "the error metric of the report's speed-against-error and convergence "
+                              "figures; absent = the metric of the first [[gates]] with a max"),
+        "snapshot_times": Key(NUMBER_LIST, "times [s] of the report's particle snapshots; absent = four "
+                              "evenly spaced frames", minimum=0.0),
     },
     "geometry": {
         "wall_layers": Key(STRING, "layers of wall particles: 'auto' or a whole number as a string",

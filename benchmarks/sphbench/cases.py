@@ -99,6 +99,14 @@ class _Checker:
             for x in v:
                 if spec.choices and x not in spec.choices:
                     self.fail(where, f"unknown entry '{x}'{_suggest(x, spec.choices)}; allowed: {', '.join(spec.choices)}")
+        elif kind == S.NUMBER_LIST:
+            if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+                self.fail(where, f"must be a list of numbers, got {v!r}")
+            for x in v:
+                self.number_range(where, float(x), spec)
+        elif kind == S.SWEEP_POINTS:
+            if not (isinstance(v, dict) and all(isinstance(x, list) for x in v.values())):
+                self.fail(where, f"must be a table {{sweep key = [values]}}, e.g. {{ resolution = [20] }}, got {v!r}")
 
     def number_range(self, where: str, x: float, spec: S.Key) -> None:
         if not math.isfinite(x):
@@ -175,6 +183,16 @@ def validate(raw: dict, file: str) -> None:
             c.fail("[sweep] resolution", "needs [numerics] resolution (not spacing)")
         if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
             c.fail(f"[sweep] {k}", f"must be a non-empty list of numbers, got {v!r}")
+    for level in ("quick", "default"):
+        for k, values in raw.get("benchmark", {}).get(level, {}).items():
+            swept = raw.get("sweep", {})
+            if k not in swept:
+                c.fail(f"[benchmark] {level} key '{k}'", f"must name a [sweep] key{_suggest(k, swept)}; "
+                       f"allowed: {', '.join(swept) or 'none (the case has no [sweep])'}")
+            stray = [x for x in values if x not in swept[k]]
+            if not values or stray:
+                c.fail(f"[benchmark] {level} {k}", f"must be a non-empty list of values from [sweep] {k} = "
+                       f"{swept[k]}, got {values!r}")
     backends = raw.get("backend", {})
     if not isinstance(backends, dict) or not all(isinstance(v, dict) for v in backends.values()):
         c.fail("[backend]", "must hold one table per backend, e.g. [backend.isph-numba]")
@@ -258,6 +276,18 @@ class Case:
     @property
     def sweep(self) -> dict[str, list]:
         return dict(self.raw.get("sweep", {}))
+
+    @property
+    def benchmark(self) -> dict:
+        return copy.deepcopy(self.raw.get("benchmark", {}))
+
+    @property
+    def primary_metric(self) -> str:
+        """The error metric the report plots against cost and spacing ([benchmark]
+        primary_metric, else the first gate with a max; '' if neither)."""
+        if "primary_metric" in self.benchmark:
+            return self.benchmark["primary_metric"]
+        return next((g["metric"] for g in self.gates if "max" in g), "")
 
     def runs(self, only: dict[str, float] | None = None) -> list[RunSpec]:
         """One RunSpec per point of the sweep (one if there is no sweep).

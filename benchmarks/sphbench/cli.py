@@ -5,7 +5,10 @@
   sphbench cases               list the case files
   sphbench validate CASE ...   check case files without running them
   sphbench schema              print the case-file schema
-  sphbench report CASE ...     summary table and figures of a case's results
+  sphbench report [CASE ...]   the whole report (reports/index.html, report.md), or one case's
+  sphbench bench [--quick|--full] [--cases ...] [--backends ...] [--scheduler tcp://HOST:PORT]
+                               the benchmark matrix on dask.distributed, then the report
+  sphbench gate [--quick|--full] [--bless]   latest results against gates and baselines
 
 Errors in the input (a malformed case, an unknown backend, unsupported
 physics, a bad option) print one line naming the file and key and exit 2; a
@@ -14,7 +17,10 @@ run that blows up keeps its partial result, prints why and exits 3.
 from __future__ import annotations
 
 import argparse
+import datetime as _dt
 import sys
+import time
+from pathlib import Path
 
 from sphbench.solvers.interface import BackendError, SimulationBlowUp
 
@@ -106,12 +112,72 @@ def cmd_validate(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import write_case_report
+    from .distributed_runs import read_ledger
+    from .report import write_case_report, write_report
+    from .runner import RUNS_DIR
 
+    if not args.case:
+        runs_dir = Path(args.runs_dir) if args.runs_dir else RUNS_DIR
+        print(f"report: {write_report(None, runs_dir, args.reports_dir, read_ledger(runs_dir))}")
     for name in args.case:
         out = write_case_report(name)
         print(f"{name}: report in {out}")
     return 0
+
+
+def _level(args) -> str:
+    return "quick" if args.quick else "full" if args.full else "default"
+
+
+def cmd_bench(args) -> int:
+    from .distributed_runs import cluster_client, execute, read_ledger, write_ledger
+    from .matrix import expand
+    from .report import write_report
+    from .runner import RUNS_DIR
+
+    level = _level(args)
+    runs_dir = Path(args.runs_dir) if args.runs_dir else RUNS_DIR
+    points, skipped = expand(args.cases or None, args.backends or None, level, args.set)
+    for s in skipped:
+        print(f"skipped: {s.case} on {s.backend}: {s.reason}")
+    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+    with cluster_client(args.scheduler, args.workers, args.numba_threads) as (client, description, threads):
+        print(f"{level} matrix: {len(points)} runs on {description}", flush=True)
+        outcomes = execute(points, client, runs_dir, force=args.force, numba_threads=threads)
+    wall = time.perf_counter() - t0
+    write_ledger(outcomes, skipped, runs_dir, {"level": level, "cluster": description, "started_utc": started,
+                                               "wall_time_s": wall, "overrides": args.set})
+    bad = [o for o in outcomes if o.status != "ok"]
+    print(f"{len(outcomes)} runs in {wall:.0f} s ({sum(o.reused for o in outcomes)} reused), {len(bad)} not ok"
+          + "".join(f"\n  {o.run_id} on {o.backend}: {o.status}: {o.message}" for o in bad))
+    if not args.no_report:
+        extra = [c for c in (args.cases or [])]
+        print(f"report: {write_report(extra or None, runs_dir, args.reports_dir, read_ledger(runs_dir))}")
+    return EXIT_BLOWUP if bad else 0
+
+
+def cmd_gate(args) -> int:
+    from . import gates
+    from .matrix import expand
+    from .runner import RUNS_DIR
+
+    runs_dir = Path(args.runs_dir) if args.runs_dir else RUNS_DIR
+    baselines = Path(args.baselines) if args.baselines else gates.BASELINES
+    points, _ = expand(args.cases or None, args.backends or None, _level(args))
+    if args.bless:
+        for line in gates.bless(points, runs_dir, baselines):
+            print(line)
+        print(f"baselines: {baselines}")
+        return 0
+    checks = gates.check(points, runs_dir, baselines)
+    print(gates.table(checks))
+    failed = [c for c in checks if c.failed]
+    for c in failed:
+        print(f"gate: {c.verdict}: case {c.case}, {c.run_id} on {c.backend}, metric {c.metric}: "
+              f"baseline {c.baseline:.4g}, now {c.now:.4g} {c.change} ({c.why})", file=sys.stderr)
+    print(f"{len(checks)} checks, {len(failed)} failed ({_level(args)} matrix, baselines {baselines})")
+    return EXIT_GATE if failed else 0
 
 
 def cmd_schema(args) -> int:
@@ -141,9 +207,37 @@ def main(argv: list[str] | None = None) -> int:
     v.add_argument("case", nargs="+")
     v.set_defaults(func=cmd_validate)
     sub.add_parser("schema", help="print the case-file schema").set_defaults(func=cmd_schema)
-    rp = sub.add_parser("report", help="tables and figures of a case's results under reports/CASE")
-    rp.add_argument("case", nargs="+")
+    rp = sub.add_parser("report", help="the whole report (reports/index.html) or, given cases, reports/CASE")
+    rp.add_argument("case", nargs="*")
+    rp.add_argument("--runs-dir", default=None, help="results folder (default reports/runs)")
+    rp.add_argument("--reports-dir", default=None, type=Path, help="where the report goes (default reports)")
     rp.set_defaults(func=cmd_report)
+    for name, helptext in (("bench", "run the benchmark matrix on dask.distributed and write the report"),
+                           ("gate", "check the latest results against the gates and the baselines")):
+        b = sub.add_parser(name, help=helptext)
+        lv = b.add_mutually_exclusive_group()
+        lv.add_argument("--quick", action="store_true", help="the quick matrix ([benchmark] quick; CI)")
+        lv.add_argument("--full", action="store_true", help="every point of every sweep")
+        b.add_argument("--cases", nargs="+", default=None, metavar="CASE", help="case names or files (default all)")
+        b.add_argument("--backends", nargs="+", default=None, metavar="NAME", help="backends (default all installed)")
+        b.add_argument("--runs-dir", default=None, help="results folder (default reports/runs)")
+        if name == "bench":
+            b.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                           help="an existing Dask scheduler (default $SPHBENCH_SCHEDULER, else an embedded LocalCluster)")
+            b.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
+            b.add_argument("--numba-threads", type=int, default=None,
+                           help="numba threads per LocalCluster worker (default: cores / workers)")
+            b.add_argument("--force", action="store_true", help="run again even if the result exists")
+            b.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                           help="override a value in every case")
+            b.add_argument("--reports-dir", default=None, type=Path, help="where the report goes (default reports)")
+            b.add_argument("--no-report", action="store_true", help="do not write the report")
+            b.set_defaults(func=cmd_bench)
+        else:
+            b.add_argument("--baselines", default=None, help="baselines file (default benchmarks/baselines.toml)")
+            b.add_argument("--bless", action="store_true",
+                           help="write the latest results of the matrix as the baselines (other points kept)")
+            b.set_defaults(func=cmd_gate)
     args = p.parse_args(argv)
     try:
         return args.func(args)

@@ -1,4 +1,6 @@
-"""Figures made from result datasets (never from a backend directly)."""
+"""Generic figures made from result datasets (never from a backend directly): particle
+snapshots, speed against error, convergence.  The figures that compare a case with
+its own reference are in :mod:`sphbench.figures`, one module per reference."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,18 +10,29 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from .metrics.common import fluid  # noqa: E402
 
 
-def _save(fig, path: Path) -> Path:
+def save(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG (folders made as needed) and close it."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def run_label(ds: xr.Dataset) -> str:
+    """'isph-numba, resolution=40 (variant=literal)': backend, sweep point, non-default options, overrides."""
+    opts = json.loads(ds.attrs.get("backend_options", "{}") or "{}")
+    over = json.loads(ds.attrs.get("case_overrides", "[]") or "[]")
+    extra = ", ".join([f"{k}={v}" for k, v in sorted(opts.items())] + list(over))
+    point = ds.attrs["run_id"].split("[", 1)[1].rstrip("]") if "[" in ds.attrs["run_id"] else ""
+    return ", ".join(x for x in (ds.attrs["backend"], point) if x) + (f" ({extra})" if extra else "")
 
 
 def snapshots(ds: xr.Dataset, times: list[float], path: Path, color: str = "p",
@@ -50,84 +63,79 @@ def snapshots(ds: xr.Dataset, times: list[float], path: Path, color: str = "p",
         cb.set_label(f"{ds[color].attrs.get('long_name', color)} [{ds[color].attrs.get('units', '')}]")
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save(fig, path)
+
+
+def _lines(rows: list[dict], error_key: str) -> dict[str, list[dict]]:
+    """Rows with a finite, positive error, grouped into one line per ``line`` label, by resolution."""
+    out: dict[str, list[dict]] = {}
+    for r in rows:
+        e = r.get(error_key, np.nan)
+        if isinstance(e, (int, float)) and math.isfinite(e) and e > 0:
+            out.setdefault(r.get("line", r["backend"]), []).append(r)
+    return {k: sorted(v, key=lambda r: r["spacing_m"], reverse=True) for k, v in sorted(out.items())}
+
+
+def pareto_front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The points no other point beats on both coordinates (smaller is better), sorted."""
+    return sorted(p for p in points if not any(q[0] <= p[0] and q[1] <= p[1] and q != p for q in points))
 
 
 def speed_against_error(rows: list[dict], error_key: str, path: Path, title: str = "") -> Path:
-    """Wall time against an error metric, one line per backend (and option set: ``label``),
-    annotated by resolution, log axes, Pareto front (no run both faster and more accurate) marked."""
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    labels = sorted({r.get("label", r["backend"]) for r in rows})
-    for b in labels:
-        rs = sorted((r for r in rows if r.get("label", r["backend"]) == b and np.isfinite(r.get(error_key, np.nan))),
-                    key=lambda r: r["resolution"])
-        if not rs:
-            continue
+    """Cost against an error metric: wall time (left) and particle-steps (right), one line per
+    backend (and option set) across resolutions, annotated by resolution, log axes, the
+    Pareto front (no run both cheaper and more accurate) dashed."""
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.8))
+    lines = _lines(rows, error_key)
+    for ax, cost, name in ((axes[0], "wall_time_s", "wall time [s]"), (axes[1], "particle_steps", "particle-steps")):
+        pts = []
+        for label, rs in lines.items():
+            e = [r[error_key] for r in rs]
+            c = [r[cost] for r in rs]
+            ax.plot(e, c, "o-", label=label)
+            pts += list(zip(e, c))
+            for r in rs:
+                ax.annotate(f"{r['resolution']:g}", (r[error_key], r[cost]), textcoords="offset points",
+                            xytext=(4, 4), fontsize=7)
+        front = pareto_front(pts)
+        if front:
+            fe, fc = zip(*front)
+            ax.plot(fe, fc, "k--", lw=0.8, alpha=0.6, label="Pareto front")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(error_key)
+        ax.set_ylabel(name)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save(fig, path)
+
+
+def convergence_order(spacings, errors) -> float:
+    """The least-squares slope of log(error) against log(spacing): error ~ spacing^order."""
+    if len(spacings) < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(spacings), np.log(errors), 1)[0])
+
+
+def convergence(rows: list[dict], error_key: str, path: Path, title: str = "") -> tuple[Path, dict[str, float]]:
+    """Error against spacing, one line per backend (and option set), log axes, with the fitted
+    order of each line (needs two resolutions or more).  Returns the path and the orders."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    orders = {}
+    for label, rs in _lines(rows, error_key).items():
+        d = [r["spacing_m"] for r in rs]
         e = [r[error_key] for r in rs]
-        w = [r["wall_time_s"] for r in rs]
-        ax.plot(e, w, "o-", label=b)
-        for r in rs:
-            ax.annotate(f"{r['resolution']:g}", (r[error_key], r["wall_time_s"]), textcoords="offset points",
-                        xytext=(4, 4), fontsize=8)
-    pts = [(r[error_key], r["wall_time_s"]) for r in rows if np.isfinite(r.get(error_key, np.nan))]
-    front = [p for p in pts if not any(q[0] <= p[0] and q[1] <= p[1] and q != p for q in pts)]
-    if front:
-        fe, fw = zip(*sorted(front))
-        ax.plot(fe, fw, "k--", lw=0.8, alpha=0.6, label="Pareto front")
+        orders[label] = convergence_order(d, e)
+        shown = f"{label}: order {orders[label]:.2f}" if math.isfinite(orders[label]) else f"{label}: one resolution"
+        ax.plot(d, e, "o-", label=shown)
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel(error_key)
-    ax.set_ylabel("wall time [s]")
+    ax.set_xlabel("initial particle spacing [m]")
+    ax.set_ylabel(error_key)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     if title:
         ax.set_title(title, fontsize=10)
-    return _save(fig, path)
-
-
-def dam_break_front(datasets: list[xr.Dataset], path: Path) -> Path:
-    """Z(T) of each run over Martin & Moyce (n^2 = 2) and the Ritter front."""
-    from sphbench.reference_data import martin_moyce
-
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    exp = martin_moyce.load_front("figure3")
-    st = martin_moyce.load_front("stations")
-    for ds in datasets:
-        opts = json.loads(ds.attrs.get("backend_options", "{}"))
-        extra = ", ".join(f"{k}={v}" for k, v in sorted(opts.items()))
-        label = f"{ds.attrs['backend']}, {ds.attrs['run_id'].split('[')[-1].rstrip(']')}" + (f" ({extra})" if extra else "")
-        ax.plot(ds["front_T"], ds["front_Z"], "-", lw=1.2, label=label)
-    ax.plot(exp["T"], exp["Z"], "ks", ms=4, label="Martin & Moyce 1952 (Fig. 3)")
-    ax.plot(st["T"], st["Z"], "k^", ms=4, mfc="none", label="Martin & Moyce 1952 (stations)")
-    T = np.linspace(0, float(exp["T"].max()), 50)
-    ax.plot(T, martin_moyce.ritter_front(T), "k:", lw=1, label="Ritter Z = 1 + 2T (upper bound)")
-    ax.set_xlabel("T = n t sqrt(g/a)")
-    ax.set_ylabel("Z = x/a")
-    ax.set_ylim(0.8, None)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    return _save(fig, path)
-
-
-def hydrostatic_profile(ds: xr.Dataset, run, path: Path) -> Path:
-    """Time-mean pressure against height, with p = rho0 g (H - y)."""
-    import json
-
-    block = run.geometry["fluid"][0]
-    H = block["size"][1]
-    rho0 = json.loads(ds.attrs["materials"])[0]["density"]
-    g = float(run.physics["gravity"])
-    t0, t1 = run.case.metrics.get("window", [float(ds["time"][-1]) - 1, float(ds["time"][-1])])
-    t = ds["time"].values
-    w = fluid(ds.isel(time=np.flatnonzero((t >= t0) & (t <= t1))))
-    y = w["y"].values.mean(axis=0) - block["origin"][1]
-    p = w["p"].values.mean(axis=0)
-    fig, ax = plt.subplots(figsize=(4, 4))
-    ax.plot(p / (rho0 * g * H), y / H, ".", ms=2, alpha=0.5, label=f"{ds.attrs['backend']}, time mean")
-    yy = np.linspace(0, 1, 20)
-    ax.plot(1 - yy, yy, "k-", label="rho0 g (H - y)")
-    ax.set_xlabel("p / (rho0 g H)")
-    ax.set_ylabel("y / H")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save(fig, path), orders

@@ -1,0 +1,246 @@
+"""Running the matrix as independent tasks on a dask.distributed cluster.
+
+* The cluster: by default an embedded ``LocalCluster`` of worker *processes*
+  (numba releases the GIL but its thread pool is per process); with
+  ``scheduler="tcp://HOST:PORT"`` (or the environment variable
+  ``SPHBENCH_SCHEDULER``) an existing cluster, whose workers must have
+  sphbench installed (the same checkout, so that run keys agree).
+* No oversubscription: numba's worker threads spin while they wait, so two
+  processes with two threads each on two cores slow each other down several
+  times.  The local cluster therefore gives every worker process
+  ``NUMBA_NUM_THREADS = cores / workers`` (set before numba is imported) and
+  one task at a time.  The default layout, one worker per core with one numba
+  thread each, was measured against one worker with every core's threads (see
+  the README, "The benchmark matrix").
+* Tasks: one per matrix point.  A worker runs :func:`sphbench.runner.run_one`
+  into a scratch folder and sends the netCDF file back as bytes; the client
+  writes it (atomically) under ``runs_dir``, so workers need no shared disk.
+  A run that fails (any exception, a dead worker) is recorded with its
+  diagnostic and the others go on; a run that blows up keeps its partial
+  result (status ``blew-up``).
+* Reuse: a point whose result file already exists under its content address
+  (the run key: resolved parameters, backend, options, git revision, source
+  hash) is not run again unless ``force``.
+* Progress: runs done / total, failures, elapsed, the remaining time estimated
+  from the particle-steps still to do, and the runs in progress.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import tempfile
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from .matrix import MatrixPoint, Skipped
+
+SCHEDULER_ENV = "SPHBENCH_SCHEDULER"
+LEDGER = "last_bench.json"          # under runs_dir: what the last `sphbench bench` ran and how it went
+
+
+@dataclass
+class Outcome:
+    """What became of one matrix point."""
+
+    case: str
+    run_id: str
+    backend: str
+    status: str                     # ok, blew-up, metrics-failed, failed
+    message: str = ""
+    path: str = ""                  # result file ('' if the run left none)
+    reused: bool = False
+    wall_time_s: float = float("nan")
+    particle_steps: int = 0
+    metrics: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------- the task (runs on a worker)
+
+def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
+    """Run one matrix point on this worker; never raises.  Returns the outcome fields
+    and the result file's bytes (``netcdf``) and its path under a runs folder (``relpath``)."""
+    try:
+        if numba_threads:
+            import numba
+
+            numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
+        from .runner import run_one
+
+        with tempfile.TemporaryDirectory(prefix="sphbench-task-") as tmp:
+            res = run_one(run, backend, out_dir=Path(tmp), progress=False)
+            data = res.path.read_bytes()
+            rel = str(res.path.relative_to(tmp))
+        return {"status": res.status, "message": res.message, "relpath": rel, "netcdf": data,
+                "wall_time_s": res.wall_time_s, "metrics": dict(res.metrics)}
+    except BaseException as exc:  # noqa: BLE001 -- a task reports its failure, it does not kill the matrix
+        tail = "".join(traceback.format_exception(exc)[-3:]).strip().replace("\n", " | ")
+        return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "traceback": tail}
+
+
+# ---------------------------------------------------------------- the cluster
+
+def default_layout(cores: int | None = None) -> tuple[int, int]:
+    """(worker processes, numba threads per worker) of the embedded cluster: one worker
+    per core, one numba thread each (measured best throughput; see the module docstring)."""
+    cores = cores or os.cpu_count() or 1
+    return cores, 1
+
+
+@contextlib.contextmanager
+def cluster_client(scheduler: str | None = None, workers: int | None = None, numba_threads: int | None = None,
+                   stream=sys.stderr):
+    """A ``distributed.Client``: on ``scheduler`` (or ``$SPHBENCH_SCHEDULER``) if given,
+    else on an embedded LocalCluster of ``workers`` processes with ``numba_threads`` each.
+    Yields (client, description, numba_threads for the tasks or None)."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    address = scheduler or os.environ.get(SCHEDULER_ENV, "")
+    if address:
+        with Client(address, timeout="30s") as client:
+            n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
+            yield client, f"existing cluster at {address} ({n} workers)", None
+        return
+    w0, t0 = default_layout()
+    workers = workers or w0
+    numba_threads = numba_threads or max(t0 if workers == w0 else (os.cpu_count() or 1) // workers, 1)
+    # numba reads NUMBA_NUM_THREADS when it is first imported, which in a spawned worker can be
+    # while the main module is re-imported, before the nanny's `env` is applied: so the variable
+    # goes in "pre-spawn-environ" (set in this process while the workers are spawned, then restored)
+    saved = os.environ.get("NUMBA_NUM_THREADS")
+    spawn_env = dict(dask.config.get("distributed.nanny.pre-spawn-environ"), NUMBA_NUM_THREADS=str(numba_threads))
+    try:
+        with tempfile.TemporaryDirectory(prefix="sphbench-dask-") as scratch, \
+                dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
+            with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                              local_directory=scratch, silence_logs=40) as cluster, Client(cluster) as client:
+                yield client, (f"embedded LocalCluster: {workers} worker process(es) x 1 task, "
+                               f"NUMBA_NUM_THREADS={numba_threads}"), numba_threads
+    finally:
+        if saved is None:
+            os.environ.pop("NUMBA_NUM_THREADS", None)
+        else:
+            os.environ["NUMBA_NUM_THREADS"] = saved
+
+
+# ---------------------------------------------------------------- the matrix
+
+def _fmt(seconds: float) -> str:
+    if seconds != seconds:   # NaN
+        return "?"
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m}m{s:02d}s" if m else f"{s}s"
+
+
+def planned_path(point: MatrixPoint, runs_dir: Path) -> Path:
+    """Where run_one would write this point's result with the code as it is here."""
+    from sphbench.solvers import registry
+
+    from .runner import result_path, run_key
+
+    backend = registry.get(point.backend)
+    options = dict(point.run.case.backend_options.get(backend.name, {}))
+    return result_path(point.run, backend.name, run_key(point.run, backend.name, backend.version, options), runs_dir)
+
+
+def _write_bytes(data: bytes, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
+
+
+def _reused(point: MatrixPoint, path: Path, cost: int) -> Outcome:
+    import xarray as xr
+
+    from .dataset import metric_names
+
+    with xr.open_dataset(path) as ds:
+        return Outcome(point.case, point.run.run_id, point.backend, str(ds.attrs.get("status", "ok")),
+                       str(ds.attrs.get("status_message", "")), str(path), True,
+                       float(ds.attrs.get("wall_time_s", float("nan"))), cost,
+                       {m: float(ds[m]) for m in metric_names(ds)})
+
+
+def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = False,
+            numba_threads: int | None = None, stream=sys.stderr, heartbeat: float = 30.0) -> list[Outcome]:
+    """Run ``points`` on ``client`` (reusing results already under ``runs_dir`` unless
+    ``force``); every point gets an :class:`Outcome`, failures included."""
+    from distributed import wait
+
+    runs_dir = Path(runs_dir)
+    t0 = time.perf_counter()
+    outcomes: dict[int, Outcome] = {}
+    costs = {}
+    futures = {}
+    for i, p in enumerate(points):
+        try:
+            costs[i] = p.particle_steps()
+            path = planned_path(p, runs_dir)
+        except Exception as exc:  # noqa: BLE001 -- e.g. a geometry error in one sweep point
+            outcomes[i] = Outcome(p.case, p.run.run_id, p.backend, "failed", f"{type(exc).__name__}: {exc}")
+            continue
+        if path.exists() and not force:
+            outcomes[i] = _reused(p, path, costs[i])
+            continue
+        key = f"sphbench-{p.label}-{path.stem.rsplit('-', 1)[-1]}-{time.time_ns()}"
+        futures[client.submit(run_point, p.run, p.backend, numba_threads, key=key, pure=False)] = i
+    total = len(points)
+    todo_cost = sum(costs.get(i, 0) for i in futures.values())
+    print(f"matrix: {total} runs, {len(outcomes)} reused or refused, {len(futures)} to run "
+          f"({todo_cost:.3g} particle-steps)", file=stream, flush=True)
+    labels = {f.key: points[i].label for f, i in futures.items()}
+    done_cost = 0
+    pending = set(futures)
+    while pending:
+        done, pending = wait(list(pending), timeout=heartbeat, return_when="FIRST_COMPLETED")
+        for fut in done:
+            i = futures[fut]
+            p = points[i]
+            try:
+                r = fut.result()
+            except BaseException as exc:  # noqa: BLE001 -- e.g. KilledWorker
+                r = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
+            path = ""
+            if r.get("netcdf"):
+                target = runs_dir / r["relpath"]
+                _write_bytes(r["netcdf"], target)
+                path = str(target)
+            outcomes[i] = Outcome(p.case, p.run.run_id, p.backend, r["status"],
+                                  r.get("message", "") + (f" [{r['traceback']}]" if r.get("traceback") else ""),
+                                  path, False, float(r.get("wall_time_s", float("nan"))), costs.get(i, 0),
+                                  r.get("metrics", {}))
+            done_cost += costs.get(i, 0)
+            o = outcomes[i]
+            print(f"  {p.label}: {o.status}" + (f" ({o.message})" if o.message else "")
+                  + (f", {o.wall_time_s:.0f} s" if o.wall_time_s == o.wall_time_s else ""), file=stream, flush=True)
+        elapsed = time.perf_counter() - t0
+        remaining = elapsed * (todo_cost - done_cost) / done_cost if done_cost else float("nan")
+        try:
+            running = [labels.get(k, str(k)) for keys in client.processing().values() for k in keys]
+        except Exception:  # noqa: BLE001 -- progress is best effort
+            running = []
+        failed = sum(o.status != "ok" for o in outcomes.values())
+        print(f"[{len(outcomes)}/{total} done, {failed} not ok] elapsed {_fmt(elapsed)}, remaining ~{_fmt(remaining)}"
+              + (f"; running: {', '.join(running)}" if running and pending else ""), file=stream, flush=True)
+    return [outcomes[i] for i in range(total)]
+
+
+def write_ledger(outcomes: list[Outcome], skipped: list[Skipped], runs_dir: Path, info: dict) -> Path:
+    """What the last bench ran (with failures that left no result file) and what it skipped."""
+    path = Path(runs_dir) / LEDGER
+    path.parent.mkdir(parents=True, exist_ok=True)
+    blob = json.dumps({**info, "outcomes": [asdict(o) for o in outcomes],
+                       "skipped": [asdict(s) for s in skipped]}, indent=1, default=str)
+    _write_bytes(blob.encode(), path)
+    return path
+
+
+def read_ledger(runs_dir: Path) -> dict:
+    path = Path(runs_dir) / LEDGER
+    return json.loads(path.read_text()) if path.is_file() else {}

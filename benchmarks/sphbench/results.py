@@ -1,0 +1,63 @@
+"""Finding result files: the newest result of each (case, run, backend) under a runs folder.
+
+A result file is ``RUNS_DIR/CASE/BACKEND/RUN-KEY.nc`` (:mod:`sphbench.runner`);
+the key changes with the code revision, so the same matrix point has one file
+per revision (and per override or option set).  "The latest result" of a
+point is the newest file (by its ``created_utc``, then its modification time) whose ``run_id`` and
+``backend`` attributes are the point's, whatever revision or options made it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import xarray as xr
+
+from .dataset import metric_names
+
+
+@dataclass(frozen=True)
+class ResultFile:
+    path: Path
+    case: str
+    run_id: str
+    backend: str
+    options: str                 # the backend options (JSON) the run used
+    overrides: str               # the case overrides (--set, JSON) it was made with
+    created_utc: str
+    status: str
+    revision: str
+    metrics: dict                # name -> value (the scalar metric variables)
+
+    @property
+    def age_key(self) -> tuple:
+        """Newer sorts larger: creation time (to the second), then the file's modification time."""
+        return (self.created_utc, self.path.stat().st_mtime)
+
+
+def index(runs_dir: Path, case: str) -> list[ResultFile]:
+    """Every result file of ``case`` (attributes and metrics only; frames are not read)."""
+    out = []
+    for path in sorted((Path(runs_dir) / case).glob("*/*.nc")):
+        try:
+            with xr.open_dataset(path) as ds:
+                a = ds.attrs
+                out.append(ResultFile(path, str(a["case"]), str(a["run_id"]), str(a["backend"]),
+                                      str(a.get("backend_options", "")), str(a.get("case_overrides", "")),
+                                      str(a.get("created_utc", "")),
+                                      str(a.get("status", "")), str(a.get("git_revision", "")),
+                                      {m: float(ds[m]) for m in metric_names(ds)}))
+        except (OSError, KeyError, ValueError):   # not a result file (or a foreign one): skip it
+            continue
+    return out
+
+
+def latest(runs_dir: Path, case: str, by_options: bool = False) -> dict[tuple, ResultFile]:
+    """(run_id, backend) -> its newest result file; with ``by_options`` the key also holds
+    the backend options and the case overrides, so runs made otherwise are kept apart."""
+    newest: dict[tuple, ResultFile] = {}
+    for r in index(runs_dir, case):
+        key = (r.run_id, r.backend, r.options, r.overrides) if by_options else (r.run_id, r.backend)
+        if key not in newest or r.age_key > newest[key].age_key:
+            newest[key] = r
+    return newest

@@ -77,8 +77,14 @@ def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
         return {"status": res.status, "message": res.message, "relpath": rel, "netcdf": data,
                 "wall_time_s": res.wall_time_s, "metrics": dict(res.metrics)}
     except BaseException as exc:  # noqa: BLE001 -- a task reports its failure, it does not kill the matrix
-        tail = "".join(traceback.format_exception(exc)[-3:]).strip().replace("\n", " | ")
-        return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "traceback": tail}
+        from sphbench.solvers.interface import BackendError
+
+        from .cases import CaseError
+
+        out = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
+        if not isinstance(exc, (BackendError, CaseError)):   # those say what is wrong; others need the place
+            out["traceback"] = "".join(traceback.format_exception(exc)[-3:]).strip().replace("\n", " | ")
+        return out
 
 
 # ---------------------------------------------------------------- the cluster
@@ -198,7 +204,10 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
     done_cost = 0
     pending = set(futures)
     while pending:
-        done, pending = wait(list(pending), timeout=heartbeat, return_when="FIRST_COMPLETED")
+        try:
+            done, pending = wait(list(pending), timeout=heartbeat, return_when="FIRST_COMPLETED")
+        except TimeoutError:            # nothing finished within the heartbeat: say where we are
+            done = set()
         for fut in done:
             i = futures[fut]
             p = points[i]

@@ -166,7 +166,7 @@ def tidy_table(rows: list[dict], results: list[xr.Dataset]) -> pd.DataFrame:
 
 def _tidy_dataset(tidy: pd.DataFrame) -> xr.Dataset:
     ds = xr.Dataset.from_dataframe(tidy.reset_index(drop=True).rename_axis("row"))
-    for name in ds.data_vars:
+    for name in ds.variables:
         ds[name].attrs.update(units="1", long_name=name.replace("_", " "))
     ds["value"].attrs.update(units="see variable 'units'", long_name="value of the quantity in its units")
     ds["spacing_m"].attrs.update(units="m", long_name="initial particle spacing")

@@ -1,0 +1,334 @@
+"""The benchmark matrix, its runs on dask.distributed, the gates and the report.
+
+Real runs use a tiny hydrostatic tank (8 and 6 particles across a 2 cm depth,
+0.3 s: ~400 steps of ~300 particles, about a second each).  The matrix runs
+once on the embedded LocalCluster (worker processes) and once on a Dask
+scheduler and worker started here as separate processes on 127.0.0.1; both
+must give the same metrics.  The report is opened in headless Chromium.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+from sphbench import cli, gates
+from sphbench.cases import CaseError, load_case
+from sphbench.distributed_runs import read_ledger
+from sphbench.matrix import expand, sweep_runs
+from sphbench.runner import run_one
+
+TINY = """
+[case]
+name = "tiny_tank"
+description = "A tiny hydrostatic tank for the bench tests."
+reference = "hydrostatic"
+[parameters]
+H = 0.02
+W = "2 * H"
+g = 9.81
+[[geometry.fluid]]
+material = "water"
+origin = [0.0, 0.0]
+size = ["W", "H"]
+[[geometry.tank]]
+origin = [0.0, 0.0]
+size = ["W", "1.5 * H"]
+[physics]
+modules = ["gravity", "viscosity", "free_surface"]
+gravity = "g"
+gravity_ramp_time = 0.1
+[numerics]
+resolution = 8
+resolution_length = "H"
+dt = "0.125 * spacing / sqrt(g * H)"
+[time]
+end = 0.3
+output_interval = 0.02
+[metrics]
+window = [0.15, 0.3]
+[sweep]
+resolution = [8, 6, 12]
+[benchmark]
+quick = { resolution = [8] }
+default = { resolution = [8, 6] }
+[[gates]]
+metric = "pressure_l2_of_time_mean"
+max = 0.05
+why = "as the hydrostatic case"
+[[gates]]
+metric = "rms_speed_over_sqrt_gH"
+max = 0.02
+why = "as the hydrostatic case"
+[[gates]]
+metric = "wall_crossings"
+max = 0
+why = "no particle may cross a wall"
+"""
+# the same tank with an option the backend refuses: its run fails inside the worker
+BROKEN = TINY.replace('name = "tiny_tank"', 'name = "tiny_broken"').replace(
+    "[benchmark]", '[backend.isph-numba]\nno_such_option = 1\n[benchmark]')
+
+
+@pytest.fixture(scope="module")
+def case_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cases")
+    (d / "tiny_tank.toml").write_text(TINY)
+    (d / "tiny_broken.toml").write_text(BROKEN)
+    return d / "tiny_tank.toml", d / "tiny_broken.toml"
+
+
+@pytest.fixture(scope="module")
+def local_bench(case_files, tmp_path_factory):
+    """`sphbench bench` of both tiny cases on the embedded LocalCluster, with its report."""
+    root = tmp_path_factory.mktemp("bench")
+    t0 = time.perf_counter()
+    code = cli.main(["bench", "--cases", *map(str, case_files), "--runs-dir", str(root / "runs"),
+                     "--reports-dir", str(root / "reports")])
+    return {"code": code, "runs": root / "runs", "reports": root / "reports", "seconds": time.perf_counter() - t0}
+
+
+# ---------------------------------------------------------------- the matrix
+
+class _Backend:
+    def __init__(self, name, supports):
+        self.name, self.version, self.supports = name, "0", frozenset(supports)
+
+
+def test_matrix_levels_of_the_case_files():
+    def ids(level):
+        return sorted(p.run.run_id for p in expand(["hydrostatic", "dam_break"], ["isph-numba"], level)[0])
+
+    assert ids("quick") == ["dam_break[resolution=20]", "hydrostatic[resolution=20]"]
+    assert ids("default") == ["dam_break[resolution=20]", "dam_break[resolution=40]",
+                              "hydrostatic[resolution=20]", "hydrostatic[resolution=40]"]
+    assert len(ids("full")) == 6
+
+
+def test_matrix_crosses_backends_and_skips_missing_physics(case_files):
+    full = _Backend("all-physics", {"gravity", "viscosity", "free_surface"})
+    dry = _Backend("no-free-surface", {"gravity", "viscosity"})
+    points, skipped = expand([str(case_files[0])], [full, dry], "default")
+    assert sorted((p.backend, p.run.sweep_point["resolution"]) for p in points) == [("all-physics", 6),
+                                                                                    ("all-physics", 8)]
+    (s,) = skipped
+    assert (s.case, s.backend) == ("tiny_tank", "no-free-surface")
+    assert "free_surface" in s.reason
+
+
+def test_case_without_benchmark_table_gives_its_first_sweep_point(tmp_path):
+    path = tmp_path / "plain.toml"
+    path.write_text(TINY.split("[benchmark]")[0] + TINY.split("default = { resolution = [8, 6] }")[1])
+    case = load_case(str(path))
+    assert [r.run_id for r in sweep_runs(case, "default")] == ["tiny_tank[resolution=8]"]
+    assert sweep_runs(case, "quick") == []
+    assert len(sweep_runs(case, "full")) == 3
+    assert case.primary_metric == "pressure_l2_of_time_mean"      # the first gate with a max
+
+
+@pytest.mark.parametrize("text, words", [
+    ("quick = { resolution = [8] }", None),
+    ("quick = { resolution = [10] }", ["[benchmark] quick resolution", "[8, 6, 12]"]),
+    ("quick = { spacing = [8] }", ["[benchmark] quick key 'spacing'", "resolution"]),
+    ("quick = [8]", ["[benchmark] quick", "{sweep key = [values]}"]),
+    ("quik = { resolution = [8] }", ["[benchmark] key 'quik'", "did you mean 'quick'"]),
+    ("snapshot_times = [0.1, -1]", ["[benchmark] snapshot_times", ">= 0"]),
+])
+def test_benchmark_table_is_validated(tmp_path, text, words):
+    path = tmp_path / "c.toml"
+    path.write_text(TINY.replace("quick = { resolution = [8] }", text))
+    if words is None:
+        load_case(str(path))
+        return
+    with pytest.raises(CaseError) as err:
+        load_case(str(path))
+    for w in words:
+        assert w in str(err.value)
+
+
+# ---------------------------------------------------------------- running it
+
+def test_failing_run_is_recorded_and_the_others_finish(local_bench):
+    assert local_bench["code"] == cli.EXIT_BLOWUP            # one run is not ok
+    ledger = read_ledger(local_bench["runs"])
+    by_case = {}
+    for o in ledger["outcomes"]:
+        by_case.setdefault(o["case"], []).append(o)
+    assert [o["status"] for o in by_case["tiny_tank"]] == ["ok", "ok"]
+    (bad,) = by_case["tiny_broken"][:1]
+    assert bad["status"] == "failed" and "no_such_option" in bad["message"], bad
+    for o in by_case["tiny_tank"]:
+        with xr.open_dataset(o["path"]) as ds:
+            assert ds.attrs["status"] == "ok" and ds.attrs["numba_threads"] == 1   # no oversubscription
+            assert float(ds["pressure_l2_of_time_mean"]) < 0.05
+
+
+def test_existing_results_are_reused(local_bench, case_files, tmp_path, capsys):
+    runs = tmp_path / "runs"
+    shutil.copytree(local_bench["runs"], runs)
+    code = cli.main(["bench", "--quick", "--cases", str(case_files[0]), "--runs-dir", str(runs),
+                     "--no-report", "--workers", "1"])
+    assert code == 0
+    assert "1 runs in" in capsys.readouterr().out
+    (o,) = read_ledger(runs)["outcomes"]
+    assert o["reused"] and o["status"] == "ok"
+    assert len(list(runs.glob("tiny_tank/isph-numba/*.nc"))) == 2      # nothing new written
+
+
+def _start(args, env=None, **kw):
+    return subprocess.Popen([sys.executable, "-m", *args], env=dict(os.environ, **(env or {})),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
+
+
+def test_separate_scheduler_and_worker_give_the_same_metrics(local_bench, case_files, tmp_path):
+    from distributed import Client
+
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                     "--scheduler-file", str(sched_file)])]
+    try:
+        deadline = time.time() + 60
+        while not sched_file.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        procs.append(_start(["distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
+                             "--no-dashboard", "--host", "127.0.0.1", "--local-directory", str(tmp_path)],
+                            env={"NUMBA_NUM_THREADS": "1"}))
+        with Client(address, timeout="30s") as c:
+            c.wait_for_workers(1, timeout=90)
+        runs = tmp_path / "runs"
+        code = cli.main(["bench", "--cases", str(case_files[0]), "--scheduler", address, "--runs-dir", str(runs),
+                         "--no-report", "--force"])
+        assert code == 0
+        ledger = read_ledger(runs)
+        assert address in ledger["cluster"]
+        local = {o["run_id"]: o for o in read_ledger(local_bench["runs"])["outcomes"] if o["case"] == "tiny_tank"}
+        remote = {o["run_id"]: o for o in ledger["outcomes"]}
+        assert sorted(remote) == sorted(local) == ["tiny_tank[resolution=6]", "tiny_tank[resolution=8]"]
+        for run_id, o in remote.items():
+            with xr.open_dataset(o["path"]) as a, xr.open_dataset(local[run_id]["path"]) as b:
+                assert a.attrs["run_key"] == b.attrs["run_key"]
+                metrics = [k for k, v in b.data_vars.items() if v.attrs.get("metric") == 1]
+                assert len(metrics) >= 5
+                for m in metrics:
+                    assert float(a[m]) == float(b[m]), m         # the same numbers, not merely close
+                assert (a["p"].values == b["p"].values).all()
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+# ---------------------------------------------------------------- gates
+
+def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench, case_files, tmp_path, capsys):
+    runs = tmp_path / "runs"
+    shutil.copytree(local_bench["runs"], runs)
+    baselines = tmp_path / "baselines.toml"
+    args = ["--cases", str(case_files[0]), "--runs-dir", str(runs), "--baselines", str(baselines)]
+    assert cli.main(["gate", *args]) == 0                     # no baselines yet: "new", not a failure
+    assert "new" in capsys.readouterr().out
+    assert cli.main(["gate", "--bless", *args]) == 0
+    blessed = gates.load_baselines(baselines)[1]
+    assert set(blessed) == {("tiny_tank", "tiny_tank[resolution=8]", "isph-numba"),
+                            ("tiny_tank", "tiny_tank[resolution=6]", "isph-numba")}
+    assert cli.main(["gate", *args]) == 0
+    out = capsys.readouterr().out
+    assert "REGRESSION" not in out and out.count(" ok") >= 4
+    # the same point run again with twice the time step: a newer result, from a worse solver setting
+    worse = load_case(str(case_files[0]), ['numerics.dt="0.25 * spacing / sqrt(g * H)"']).runs({"resolution": 8})[0]
+    assert run_one(worse, "isph-numba", out_dir=runs, progress=False).status == "ok"
+    assert cli.main(["gate", *args]) == cli.EXIT_GATE
+    captured = capsys.readouterr()
+    failing = [line for line in captured.err.splitlines() if line.startswith("gate: ")]
+    # twice the time step: the pressure error 14-fold (past its bound), spurious currents doubled
+    # (within their bound of 0.02, but a regression against the baseline)
+    assert any(line.startswith("gate: GATE FAIL") and "case tiny_tank" in line and "resolution=8" in line
+               and "metric pressure_l2_of_time_mean" in line for line in failing), captured.err
+    assert any(line.startswith("gate: REGRESSION") and "case tiny_tank" in line and "resolution=8" in line
+               and "metric rms_speed_over_sqrt_gH" in line for line in failing), captured.err
+    assert not any("resolution=6" in line for line in failing)   # the other point did not move
+    assert re.search(r"tiny_tank\s+isph-numba\s+resolution=8\s+rms_speed_over_sqrt_gH\s+\S+\s+\S+\s+\+\d+\.\d %"
+                     r"\s+REGRESSION", captured.out), captured.out
+
+
+def test_gate_reports_a_missing_result(case_files, tmp_path, capsys):
+    code = cli.main(["gate", "--cases", str(case_files[0]), "--runs-dir", str(tmp_path / "empty"),
+                     "--baselines", str(tmp_path / "b.toml")])
+    assert code == cli.EXIT_GATE
+    assert "MISSING" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------- the report
+
+def test_report_files_cover_every_run(local_bench):
+    rep = local_bench["reports"]
+    md = (rep / "report.md").read_text()
+    for text in ("## Case tiny_tank", "## Case tiny_broken", "## Environment", "## Stability",
+                 "tiny_tank[resolution=6]", "no_such_option", "speed_against_error.png", "convergence.png"):
+        assert text in md, text
+    tidy = (rep / "summary.csv").read_text().splitlines()
+    assert tidy[0].startswith("case,run,backend")
+    assert sum("pressure_l2_of_time_mean" in line for line in tidy) == 2
+    with xr.open_dataset(rep / "summary.nc") as ds:
+        assert ds.sizes["row"] == len(tidy) - 1
+        assert all("units" in v.attrs for v in ds.variables.values())
+
+
+CHECK_SCRIPT = """<script>
+window.addEventListener("load", () => {
+  const imgs = Array.from(document.images);
+  const broken = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.getAttribute("src"));
+  const anchors = Array.from(document.querySelectorAll('a[href^="#"]'))
+      .filter(a => !document.getElementById(a.getAttribute("href").slice(1))).map(a => a.getAttribute("href"));
+  const out = document.createElement("pre");
+  out.id = "sphbench-check";
+  out.textContent = JSON.stringify({images: imgs.length, broken: broken, anchors: anchors});
+  document.body.appendChild(out);
+});
+</script>"""
+
+
+def _chromium() -> str:
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if found:
+        return found
+    if shutil.which("apt-get") and os.geteuid() == 0:
+        subprocess.run(["apt-get", "install", "-y", "chromium"], capture_output=True, timeout=900)
+    found = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not found:
+        pytest.skip("headless Chromium is not installed and `apt-get install -y chromium` could not install it")
+    return found
+
+
+def test_report_opens_in_headless_chromium_with_every_image_and_link(local_bench, tmp_path):
+    chromium = _chromium()
+    rep = local_bench["reports"]
+    page = rep / "_chromium_check.html"          # the report with a check script appended
+    page.write_text((rep / "index.html").read_text().replace("</body>", CHECK_SCRIPT + "</body>"))
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=10000", "--dump-dom"]
+    dom = subprocess.run([chromium, *flags, page.as_uri()], capture_output=True, text=True, timeout=120).stdout
+    found = re.search(r'<pre id="sphbench-check">(.*?)</pre>', dom)
+    assert found, dom[-2000:]
+    check = json.loads(found.group(1).replace("&quot;", '"'))
+    assert check["images"] >= 4 and check["broken"] == [] and check["anchors"] == [], check
+    # links to files: every relative href of the page as Chromium parsed it names an existing file
+    hrefs = [h for h in re.findall(r'<a href="([^"]+)"', dom) if not h.startswith(("#", "http:", "https:"))]
+    assert len(hrefs) >= 5
+    missing = [h for h in hrefs if not (rep / h).resolve().is_file()]
+    assert not missing, missing

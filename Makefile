@@ -1,10 +1,11 @@
-# sphbench: `make run` installs and runs the default case; `make test` runs the tests.
+# sphbench: `make benchmarks` installs and runs the default benchmark matrix and writes the
+# report; `make test` runs the tests, then the quick matrix and its gates (what CI runs).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test benchmarks install clean clean-cache
+.PHONY: run test benchmarks benchmarks-quick benchmarks-full gate install clean clean-cache
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,10 +21,26 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+	$(BIN)/sphbench bench --quick
+	$(BIN)/sphbench gate --quick
 
-# Every case file, every point of its sweep, on its default backend.
+# The default matrix ([benchmark] default of every case file x every installed backend that
+# supports the case's physics) on an embedded Dask LocalCluster, then reports/index.html and
+# reports/report.md.  Results already computed are reused (content-addressed).
+# SPHBENCH_SCHEDULER=tcp://HOST:PORT runs the same matrix on an existing Dask cluster.
 benchmarks: $(STAMP)
-	@for c in $$($(BIN)/sphbench cases | cut -d: -f1); do $(BIN)/sphbench run $$c --all || exit $$?; done
+	$(BIN)/sphbench bench
+
+benchmarks-quick: $(STAMP)
+	$(BIN)/sphbench bench --quick
+
+# Every point of every sweep (the finer resolutions: opt-in, much longer).
+benchmarks-full: $(STAMP)
+	$(BIN)/sphbench bench --full
+
+# The latest results of the default matrix against the gates and benchmarks/baselines.toml.
+gate: $(STAMP)
+	$(BIN)/sphbench gate
 
 clean-cache:
 	rm -rf $(HOME)/.cache/sphbench/numba

@@ -60,6 +60,25 @@ class Outcome:
 
 # ---------------------------------------------------------------- the task (runs on a worker)
 
+PROGRESS_TOPIC = "sphbench-progress"   # worker events: {"key": task key, "fraction": simulated time done}
+
+
+def _progress_events(every: float = 5.0):
+    """A run_one progress callback that logs the fraction done as a worker event, now and then."""
+    from distributed import get_worker
+
+    worker = get_worker()
+    key = worker.get_current_task()
+    last = [0.0]
+
+    def report(t: float, end: float, message: str = "") -> None:
+        now = time.monotonic()
+        if now - last[0] >= every and end > 0:
+            last[0] = now
+            worker.log_event(PROGRESS_TOPIC, {"key": str(key), "fraction": min(t / end, 1.0)})
+    return report
+
+
 def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
     """Run one matrix point on this worker; never raises.  Returns the outcome fields
     and the result file's bytes (``netcdf``) and its path under a runs folder (``relpath``)."""
@@ -70,8 +89,12 @@ def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
             numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
         from .runner import run_one
 
+        try:
+            progress = _progress_events()
+        except (ValueError, ImportError):     # not inside a dask task (e.g. called directly)
+            progress = False
         with tempfile.TemporaryDirectory(prefix="sphbench-task-") as tmp:
-            res = run_one(run, backend, out_dir=Path(tmp), progress=False)
+            res = run_one(run, backend, out_dir=Path(tmp), progress=progress)
             data = res.path.read_bytes()
             rel = str(res.path.relative_to(tmp))
         return {"status": res.status, "message": res.message, "relpath": rel, "netcdf": data,
@@ -97,8 +120,7 @@ def default_layout(cores: int | None = None) -> tuple[int, int]:
 
 
 @contextlib.contextmanager
-def cluster_client(scheduler: str | None = None, workers: int | None = None, numba_threads: int | None = None,
-                   stream=sys.stderr):
+def cluster_client(scheduler: str | None = None, workers: int | None = None, numba_threads: int | None = None):
     """A ``distributed.Client``: on ``scheduler`` (or ``$SPHBENCH_SCHEDULER``) if given,
     else on an embedded LocalCluster of ``workers`` processes with ``numba_threads`` each.
     Yields (client, description, numba_threads for the tasks or None)."""
@@ -123,7 +145,8 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
         with tempfile.TemporaryDirectory(prefix="sphbench-dask-") as scratch, \
                 dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
             with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                              local_directory=scratch, silence_logs=40) as cluster, Client(cluster) as client:
+                              worker_dashboard_address=None, local_directory=scratch,
+                              silence_logs=40) as cluster, Client(cluster) as client:
                 yield client, (f"embedded LocalCluster: {workers} worker process(es) x 1 task, "
                                f"NUMBA_NUM_THREADS={numba_threads}"), numba_threads
     finally:
@@ -195,7 +218,9 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
             outcomes[i] = _reused(p, path, costs[i])
             continue
         key = f"sphbench-{p.label}-{path.stem.rsplit('-', 1)[-1]}-{time.time_ns()}"
-        futures[client.submit(run_point, p.run, p.backend, numba_threads, key=key, pure=False)] = i
+        # the costliest first (higher priority runs earlier): the longest run does not start last
+        futures[client.submit(run_point, p.run, p.backend, numba_threads, key=key, pure=False,
+                              priority=costs[i])] = i
     total = len(points)
     todo_cost = sum(costs.get(i, 0) for i in futures.values())
     print(f"matrix: {total} runs, {len(outcomes)} reused or refused, {len(futures)} to run "
@@ -229,15 +254,27 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
             print(f"  {p.label}: {o.status}" + (f" ({o.message})" if o.message else "")
                   + (f", {o.wall_time_s:.0f} s" if o.wall_time_s == o.wall_time_s else ""), file=stream, flush=True)
         elapsed = time.perf_counter() - t0
-        remaining = elapsed * (todo_cost - done_cost) / done_cost if done_cost else float("nan")
+        try:   # the latest fraction done of each run in progress (reported by the workers)
+            fractions = {e[1]["key"]: e[1]["fraction"] for e in client.get_events(PROGRESS_TOPIC)}
+        except Exception:  # noqa: BLE001 -- progress is best effort
+            fractions = {}
+        partly = sum(costs.get(futures[f], 0) * fractions.get(str(f.key), 0.0) for f in pending)
+        worked = done_cost + partly
+        remaining = elapsed * (todo_cost - worked) / worked if worked else float("nan")
         try:
-            running = [labels.get(k, str(k)) for keys in client.processing().values() for k in keys]
+            running = [labels.get(k, str(k)) + (f" ({100 * fractions[k]:.0f} %)" if k in fractions else "")
+                       for keys in client.run(_executing).values() for k in keys]
         except Exception:  # noqa: BLE001 -- progress is best effort
             running = []
         failed = sum(o.status != "ok" for o in outcomes.values())
         print(f"[{len(outcomes)}/{total} done, {failed} not ok] elapsed {_fmt(elapsed)}, remaining ~{_fmt(remaining)}"
               + (f"; running: {', '.join(running)}" if running and pending else ""), file=stream, flush=True)
     return [outcomes[i] for i in range(total)]
+
+
+def _executing(dask_worker) -> list:
+    """The keys a worker is executing now (not those merely queued on it)."""
+    return sorted(str(ts.key) for ts in dask_worker.state.executing)
 
 
 def write_ledger(outcomes: list[Outcome], skipped: list[Skipped], runs_dir: Path, info: dict) -> Path:

@@ -94,7 +94,8 @@ def evaluate_gates(case, metrics: dict[str, float]) -> list[dict]:
 
 
 def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None = None,
-            progress: bool = True) -> RunResult:
+            progress=True) -> RunResult:
+    """``progress``: True (lines on stderr), False, or a callable ``(t, end, message)``."""
     backend = registry.get(backend_name or run.case.default_backend)
     options = dict(run.case.backend_options.get(backend.name, {}))
     scene = build_scene(run, options)
@@ -103,7 +104,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         backend.resolved_options(scene)      # option errors before anything runs
     key = run_key(run, backend.name, backend.version, options)
     path = result_path(run, backend.name, key, out_dir)
-    cb = Progress(f"{run.run_id} on {backend.name}") if progress else None
+    cb = progress if callable(progress) else Progress(f"{run.run_id} on {backend.name}") if progress else None
     t0 = time.perf_counter()
     status, message = "ok", ""
     try:

@@ -76,6 +76,22 @@ def _lines(rows: list[dict], error_key: str) -> dict[str, list[dict]]:
     return {k: sorted(v, key=lambda r: r["spacing_m"], reverse=True) for k, v in sorted(out.items())}
 
 
+def _log_axes(ax, span: float = 2.5) -> None:
+    """Log axes labelled at 1, 2, 5 x 10^k, each spanning at least a factor ``span``, so that
+    a narrow range still shows labelled ticks (and no overlapping minor labels)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis, (lo, hi), setter in ((ax.xaxis, ax.get_xlim(), ax.set_xlim), (ax.yaxis, ax.get_ylim(), ax.set_ylim)):
+        if lo > 0 and hi / lo < span:
+            mid = math.sqrt(lo * hi)
+            setter(mid / math.sqrt(span), mid * math.sqrt(span))
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
 def pareto_front(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
     """The points no other point beats on both coordinates (smaller is better), sorted."""
     return sorted(p for p in points if not any(q[0] <= p[0] and q[1] <= p[1] and q != p for q in points))
@@ -101,8 +117,7 @@ def speed_against_error(rows: list[dict], error_key: str, path: Path, title: str
         if front:
             fe, fc = zip(*front)
             ax.plot(fe, fc, "k--", lw=0.8, alpha=0.6, label="Pareto front")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        _log_axes(ax)
         ax.set_xlabel(error_key)
         ax.set_ylabel(name)
         ax.grid(True, which="both", alpha=0.3)
@@ -130,8 +145,13 @@ def convergence(rows: list[dict], error_key: str, path: Path, title: str = "") -
         orders[label] = convergence_order(d, e)
         shown = f"{label}: order {orders[label]:.2f}" if math.isfinite(orders[label]) else f"{label}: one resolution"
         ax.plot(d, e, "o-", label=shown)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    _log_axes(ax)
+    spacings = sorted({r["spacing_m"] for rs in _lines(rows, error_key).values() for r in rs})
+    if spacings:            # label the spacings that were run (a narrow range gets crowded labels otherwise)
+        from matplotlib.ticker import FixedLocator, FuncFormatter
+
+        ax.xaxis.set_major_locator(FixedLocator(spacings))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
     ax.set_xlabel("initial particle spacing [m]")
     ax.set_ylabel(error_key)
     ax.grid(True, which="both", alpha=0.3)

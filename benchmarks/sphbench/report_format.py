@@ -22,7 +22,7 @@ th { background: #f0f0f0; } td:first-child, th:first-child { text-align: left; }
 td.fail { color: #b00; font-weight: bold; } td.pass { color: #070; }
 figure { display: inline-block; margin: 0.5em 1em 1em 0; vertical-align: top; max-width: 100%; }
 figure img { max-width: 100%; border: 1px solid #eee; } figcaption { font-size: 0.85em; max-width: 46em; }
-nav a { margin-right: 1em; }
+nav a { margin-right: 1em; } div.scroll { overflow-x: auto; }
 """
 
 
@@ -85,7 +85,7 @@ def to_html(blocks: list[tuple], title: str) -> str:
                         ' class="pass"' if v in ("pass", "ok") else "")
                     cells.append(f"<td{cls}>{e(v)}</td>")
                 rows.append("<tr>" + "".join(cells) + "</tr>")
-            body.append("<table>" + "".join(rows) + "</table>")
+            body.append('<div class="scroll"><table>' + "".join(rows) + "</table></div>")
         elif kind == "figure":
             body.append(f'<figure><img src="{e(b[1])}" alt="{e(b[2])}"><figcaption>{e(b[2])}</figcaption></figure>')
         elif kind == "links":

@@ -133,6 +133,12 @@ def test_case_without_benchmark_table_gives_its_first_sweep_point(tmp_path):
     assert case.primary_metric == "pressure_l2_of_time_mean"      # the first gate with a max
 
 
+def test_an_overridden_sweep_is_run_whole_at_every_level(case_files):
+    case = load_case(str(case_files[0]), ["sweep.resolution=[10, 5]"])
+    for level in ("quick", "default", "full"):
+        assert [r.sweep_point["resolution"] for r in sweep_runs(case, level)] == [10, 5]
+
+
 @pytest.mark.parametrize("text, words", [
     ("quick = { resolution = [8] }", None),
     ("quick = { resolution = [10] }", ["[benchmark] quick resolution", "[8, 6, 12]"]),

@@ -25,7 +25,7 @@ RESOLUTION_LINES = 'resolution = 40              # particles across the depth\nr
 SWEEP = "[sweep]\nresolution = [40, 20, 80]\n"
 NUMERICS_KEYS = ("spacing, resolution, resolution_length, h_factor, kernel_support, dt, "
                  "density_tolerance, surface_threshold")
-SECTIONS = "case, physics, numerics, time, geometry, gates, parameters, metrics, backend, sweep"
+SECTIONS = "case, physics, numerics, time, geometry, benchmark, gates, parameters, metrics, backend, sweep"
 MODULES = "gravity, viscosity, free_surface, surface_tension, heat_conduction, solidification"
 
 
@@ -38,8 +38,10 @@ def edit(*pairs: tuple[str, str], text: str = BASE) -> str:
 
 
 def spacing_case(spacing: str) -> str:
-    """The hydrostatic case with a fixed spacing instead of a resolution sweep."""
-    return edit((RESOLUTION_LINES, f"spacing = {spacing}"), (SWEEP, ""))
+    """The hydrostatic case with a fixed spacing instead of a resolution sweep (and so no
+    resolutions in its benchmark matrices)."""
+    text = edit((RESOLUTION_LINES, f"spacing = {spacing}"), (SWEEP, ""))
+    return re.sub(r"\n(quick|default) = \{ resolution = [^}]*\}[^\n]*", "", text)
 
 
 def write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:

@@ -91,6 +91,10 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "output_interval": Key(NUMBER, "time between output frames [s] (each frame is taken at the nearest whole step)",
                                required=True, exclusive_minimum=0.0),
     },
+    "geometry": {
+        "wall_layers": Key(STRING, "layers of wall particles: 'auto' or a whole number as a string",
+                           default="auto"),
+    },
     "benchmark": {
         "quick": Key(SWEEP_POINTS, "sweep points of the quick matrix (CI, `sphbench bench --quick`), e.g. "
                      "{ resolution = [20] }: each value must be in [sweep]; a sweep key not named takes all its "
@@ -101,10 +105,6 @@ SECTIONS: dict[str, dict[str, Key]] = {
                               "figures; absent = the metric of the first [[gates]] with a max"),
         "snapshot_times": Key(NUMBER_LIST, "times [s] of the report's particle snapshots; absent = four "
                               "evenly spaced frames", minimum=0.0),
-    },
-    "geometry": {
-        "wall_layers": Key(STRING, "layers of wall particles: 'auto' or a whole number as a string",
-                           default="auto"),
     },
 }
 

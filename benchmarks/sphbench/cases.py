@@ -433,6 +433,10 @@ def load_case(name_or_path: str, overrides: list[str] | None = None) -> Case:
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
     for o in overrides or []:
         _apply_override(raw, o, str(path))
+        key = o.split("=", 1)[0]
+        if key.startswith("sweep."):   # an overridden sweep is run whole at every matrix level
+            for level in ("quick", "default"):
+                raw.get("benchmark", {}).get(level, {}).pop(key.removeprefix("sweep."), None)
     validate(raw, str(path))
     sweep = raw.get("sweep", {})
     for o in overrides or []:

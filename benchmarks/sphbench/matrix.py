@@ -9,7 +9,8 @@ belong to which matrix (see :mod:`sphbench.case_schema`):
   ``[benchmark] default`` a case contributes the first point of its sweep;
 * ``full``    -- every point of every sweep (``sphbench bench --full``).
 
-Every matrix point is crossed with every backend asked for (all installed
+An override of a sweep (``--set 'sweep.resolution=[10]'``) replaces that key's
+values at every level.  Every matrix point is crossed with every backend asked for (all installed
 backends by default).  A backend that lacks a physics module the case needs,
 or that cannot be loaded, is not run: the pair is listed as :class:`Skipped`
 with the reason, and the report shows it.

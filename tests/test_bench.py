@@ -123,6 +123,13 @@ def test_matrix_crosses_backends_and_skips_missing_physics(case_files):
     assert "free_surface" in s.reason
 
 
+def test_a_backend_asked_for_that_is_not_installed_is_an_input_error(case_files, tmp_path, capsys):
+    code = cli.main(["bench", "--cases", str(case_files[0]), "--backends", "isph-nunba", "--runs-dir", str(tmp_path),
+                     "--no-report"])
+    assert code == cli.EXIT_INPUT
+    assert "no backend named 'isph-nunba'" in capsys.readouterr().err
+
+
 def test_case_without_benchmark_table_gives_its_first_sweep_point(tmp_path):
     path = tmp_path / "plain.toml"
     path.write_text(TINY.split("[benchmark]")[0] + TINY.split("default = { resolution = [8, 6] }")[1])

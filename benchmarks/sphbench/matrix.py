@@ -21,8 +21,6 @@ import math
 from dataclasses import dataclass
 
 from sphbench.solvers import registry
-from sphbench.solvers.interface import BackendError
-
 from .cases import Case, RunSpec, case_names, load_case
 
 LEVELS = ("quick", "default", "full")
@@ -90,8 +88,10 @@ def expand(cases: list[str | Case] | None = None, backends: list | None = None, 
     for entry in entries:
         try:
             resolved.append((_backend(entry), ""))
-        except BackendError as exc:
-            resolved.append((None, f"{entry}: unavailable: {exc}"))
+        except registry.UnknownBackend as exc:
+            if backends and entry not in registry.available():   # a name asked for that is not installed
+                raise
+            resolved.append((None, f"unavailable: {exc}"))       # installed but broken: skipped, with why
     points: list[MatrixPoint] = []
     skipped: list[Skipped] = []
     for case in loaded:

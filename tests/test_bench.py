@@ -277,6 +277,16 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
                      r"\s+REGRESSION", captured.out), captured.out
 
 
+def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
+    # the paper read literally blows up (README); its partial result is the latest of the point
+    run = load_case(str(case_files[0]), ["backend.isph-numba.variant=literal"]).runs({"resolution": 8})[0]
+    assert run_one(run, "isph-numba", out_dir=tmp_path / "runs", progress=False).status == "blew-up"
+    code = cli.main(["gate", "--quick", "--cases", str(case_files[0]), "--runs-dir", str(tmp_path / "runs"),
+                     "--baselines", str(tmp_path / "b.toml")])
+    assert code == cli.EXIT_GATE
+    assert "RUN BLEW-UP" in capsys.readouterr().out
+
+
 def test_gate_reports_a_missing_result(case_files, tmp_path, capsys):
     code = cli.main(["gate", "--cases", str(case_files[0]), "--runs-dir", str(tmp_path / "empty"),
                      "--baselines", str(tmp_path / "b.toml")])

@@ -287,6 +287,13 @@ def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
     assert "RUN BLEW-UP" in capsys.readouterr().out
 
 
+def test_a_malformed_baselines_file_is_an_input_error(case_files, tmp_path, capsys):
+    bad = tmp_path / "baselines.toml"
+    bad.write_text('[[point]]\ncase = "tiny_tank"\n')
+    assert cli.main(["gate", "--cases", str(case_files[0]), "--baselines", str(bad)]) == cli.EXIT_INPUT
+    assert capsys.readouterr().err == f"sphbench: error: {bad}: [[point]] #1: missing run, backend, metrics\n"
+
+
 def test_gate_reports_a_missing_result(case_files, tmp_path, capsys):
     code = cli.main(["gate", "--cases", str(case_files[0]), "--runs-dir", str(tmp_path / "empty"),
                      "--baselines", str(tmp_path / "b.toml")])

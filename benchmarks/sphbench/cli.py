@@ -165,6 +165,11 @@ def cmd_gate(args) -> int:
     runs_dir = Path(args.runs_dir) if args.runs_dir else RUNS_DIR
     baselines = Path(args.baselines) if args.baselines else gates.BASELINES
     points, _ = expand(args.cases or None, args.backends or None, _level(args))
+    try:
+        gates.load_baselines(baselines)
+    except ValueError as exc:           # a malformed baselines file: one line, not a traceback
+        print(f"sphbench: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
     if args.bless:
         for line in gates.bless(points, runs_dir, baselines):
             print(line)

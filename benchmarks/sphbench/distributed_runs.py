@@ -254,13 +254,25 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
             print(f"  {p.label}: {o.status}" + (f" ({o.message})" if o.message else "")
                   + (f", {o.wall_time_s:.0f} s" if o.wall_time_s == o.wall_time_s else ""), file=stream, flush=True)
         elapsed = time.perf_counter() - t0
-        try:   # the latest fraction done of each run in progress (reported by the workers)
-            fractions = {e[1]["key"]: e[1]["fraction"] for e in client.get_events(PROGRESS_TOPIC)}
+        try:   # (worker time, fraction done) of each run in progress, as the workers reported them
+            events = client.get_events(PROGRESS_TOPIC)
         except Exception:  # noqa: BLE001 -- progress is best effort
-            fractions = {}
+            events = ()
+        reports: dict[str, list] = {}
+        for stamp, msg in events:
+            reports.setdefault(msg["key"], []).append((stamp, msg["fraction"]))
+        fractions = {k: v[-1][1] for k, v in reports.items()}
         partly = sum(costs.get(futures[f], 0) * fractions.get(str(f.key), 0.0) for f in pending)
         worked = done_cost + partly
-        remaining = elapsed * (todo_cost - worked) / worked if worked else float("nan")
+        # the work left at the matrix's rate so far, but no less than what the slowest running
+        # run needs at its own rate (the last runs of a matrix leave workers idle)
+        # (no estimate before 2 % of the work is done: the start is mostly compilation)
+        guesses = [elapsed * (todo_cost - worked) / worked] if worked > 0.02 * todo_cost else []
+        for f in pending:
+            r = reports.get(str(f.key), [])
+            if len(r) >= 2 and r[-1][1] > r[0][1]:
+                guesses.append((1.0 - r[-1][1]) * (r[-1][0] - r[0][0]) / (r[-1][1] - r[0][1]))
+        remaining = max(guesses) if guesses else float("nan")
         try:
             running = [labels.get(k, str(k)) + (f" ({100 * fractions[k]:.0f} %)" if k in fractions else "")
                        for keys in client.run(_executing).values() for k in keys]

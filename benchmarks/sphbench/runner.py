@@ -94,7 +94,8 @@ def evaluate_gates(case, metrics: dict[str, float]) -> list[dict]:
 
 
 def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None = None,
-            progress: bool = True) -> RunResult:
+            progress=True) -> RunResult:
+    """``progress``: True (lines on stderr), False, or a callable ``(t, end, message)``."""
     backend = registry.get(backend_name or run.case.default_backend)
     options = dict(run.case.backend_options.get(backend.name, {}))
     scene = build_scene(run, options)
@@ -106,7 +107,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
     # provenance of the code that runs, taken before it runs (the tree may change meanwhile)
     sources = source_hash()
     env = environment()
-    cb = Progress(f"{run.run_id} on {backend.name}") if progress else None
+    cb = progress if callable(progress) else Progress(f"{run.run_id} on {backend.name}") if progress else None
     t0 = time.perf_counter()
     status, message = "ok", ""
     try:

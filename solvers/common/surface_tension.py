@@ -34,10 +34,14 @@ What the seed leaves open, and what is done here:
   to kappa0 likewise.
 * **Isolated surface particles** (fewer than two surface neighbours: a drop of
   one or two particles, a splash): no curvature can be fitted; p_l = 0.
-* **How p_l acts.**  The pressure in this method is not a field one can set on
-  a particle (the correction's pressure is a numerical device, the physical
-  pressure is recovered afterwards), so the Laplace pressure enters as the
-  force it exerts on the surface layer: the jump p_l across the interface acts
+* **How p_l acts** (backend option ``capillary_force``; the default is
+  ``kernel-gradient``: on the drop at rest, R0 = 10 d and 20 d, the pressure
+  jump was +6.0 % and +2.9 % of gamma/R0 with it (converging; spurious speed
+  5.7e-5 and 4.7e-3 m/s) and +0.5 % and -10.3 % with ``layer`` (diverging;
+  6.3e-3 and 6.2e-3 m/s): see :func:`kernel_gradient_acceleration`).  The pressure in this method is
+  not a field one can set on a particle (the correction's pressure is a
+  numerical device, the physical pressure is recovered afterwards), so the
+  Laplace pressure enters as the force it exerts.  ``layer``: the jump p_l across the interface acts
   on the length of surface l_i each surface particle stands for (per unit
   depth), along -n:  a_i = -p_l,i l_i n_i / m_i, with l_i the mean spacing of
   the layer along the fitted curve.  Summed over the layer this is exactly the
@@ -47,6 +51,10 @@ What the seed leaves open, and what is done here:
   against Young-Laplace, ``benchmarks/cases/drop_at_rest.toml``).  With l_i = d
   instead (one spacing per surface particle) the drop's pressure came out 5 %
   low at R0 = 20 d: its rim held 112-122 layer particles for 126 d of perimeter.
+  Even with l_i the layer itself crowds along the rim (nearest neighbours 0.5-0.7
+  d) and carries a higher recovered pressure than the interior, which then sits
+  below gamma/R0 (-10 % at R0 = 20 d); ``kernel-gradient`` spreads the force over
+  the truncated-kernel layers exactly as the solver's pressure force does.
 """
 import math
 

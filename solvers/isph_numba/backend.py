@@ -62,9 +62,9 @@ class ISPHNumba(Backend):
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
                                 "only: a closed surface has none)"),
-        "capillary_force": ("layer", "surface tension: how p_l acts: 'layer' (-p_l l n / m on the outermost layer, "
-                            "CSF over one layer) or 'kernel-gradient' (the opposite of the solver's pressure force of "
-                            "a uniform p_l: the near-surface layers in equilibrium at p_l)"),
+        "capillary_force": ("kernel-gradient", "surface tension: how p_l acts: 'kernel-gradient' (the opposite of the "
+                            "solver's pressure force of a uniform p_l: the near-surface layers in equilibrium at p_l) "
+                            "or 'layer' (-p_l l n / m on the outermost layer: CSF over one layer)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
     }
 

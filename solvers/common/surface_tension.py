@@ -34,10 +34,14 @@ What the seed leaves open, and what is done here:
   to kappa0 likewise.
 * **Isolated surface particles** (fewer than two surface neighbours: a drop of
   one or two particles, a splash): no curvature can be fitted; p_l = 0.
-* **How p_l acts.**  The pressure in this method is not a field one can set on
-  a particle (the correction's pressure is a numerical device, the physical
-  pressure is recovered afterwards), so the Laplace pressure enters as the
-  force it exerts on the surface layer: the jump p_l across the interface acts
+* **How p_l acts** (backend option ``capillary_force``; the default is
+  ``kernel-gradient``: on the drop at rest, R0 = 10 d and 20 d, the pressure
+  jump was +6.0 % and +2.9 % of gamma/R0 with it (converging; spurious speed
+  5.7e-5 and 4.7e-3 m/s) and +0.5 % and -10.3 % with ``layer`` (diverging;
+  6.3e-3 and 6.2e-3 m/s): see :func:`kernel_gradient_acceleration`).  The pressure in this method is
+  not a field one can set on a particle (the correction's pressure is a
+  numerical device, the physical pressure is recovered afterwards), so the
+  Laplace pressure enters as the force it exerts.  ``layer``: the jump p_l across the interface acts
   on the length of surface l_i each surface particle stands for (per unit
   depth), along -n:  a_i = -p_l,i l_i n_i / m_i, with l_i the mean spacing of
   the layer along the fitted curve.  Summed over the layer this is exactly the
@@ -47,6 +51,10 @@ What the seed leaves open, and what is done here:
   against Young-Laplace, ``benchmarks/cases/drop_at_rest.toml``).  With l_i = d
   instead (one spacing per surface particle) the drop's pressure came out 5 %
   low at R0 = 20 d: its rim held 112-122 layer particles for 126 d of perimeter.
+  Even with l_i the layer itself crowds along the rim (nearest neighbours 0.5-0.7
+  d) and carries a higher recovered pressure than the interior, which then sits
+  below gamma/R0 (-10 % at R0 = 20 d); ``kernel-gradient`` spreads the force over
+  the truncated-kernel layers exactly as the solver's pressure force does.
 """
 import math
 
@@ -54,7 +62,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import w_m4
+from .kernels import dw_m4, dw_m4_tc, w_m4
 from .neighbours import build_neighbour_list
 
 FLAT_LIMIT = 1.0e-3        # |kappa| * fit_radius below which the surface counts as flat
@@ -356,6 +364,86 @@ def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
             f = gamma[i] * kappa[i] * length[i] / mass[i]
             acc[i, 0] = -f * normal[i, 0]
             acc[i, 1] = -f * normal[i, 1]
+
+
+@njit(cache=True, parallel=True)
+def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, start, index, hk, grad_mode, acc):
+    """The Laplace pressure as the pressure of the missing gas side, in the
+    solver's own pressure operator: a_i = (2 p_l,i / rho_i) sum_j (m_j/rho_j) grad_i W_ij.
+
+    A uniform pressure P in the symmetric pressure force -sum_j m_j (p_i/rho_i^2 +
+    p_j/rho_j^2) grad_i W_ij pushes the particles near a free surface outward by
+    exactly -(2P/rho_i) sum_j (m_j/rho_j) grad_i W_ij (their kernel is truncated on
+    the gas side); this force is its opposite with P = p_l, so a liquid held at the
+    Laplace pressure is in equilibrium particle by particle, the second and third
+    layers included (not only the outermost one).  p_l,i is gamma times the kernel
+    average of the fitted curvature of the surface-layer particles within the
+    support (fluid particles with none take 0; deep in the liquid the gradient sum
+    vanishes anyway).  Wall neighbours fill the kernel like fluid ones.
+    ``grad_mode`` is the correction's kernel gradient (0 M4, 1 Thomas-Couchman)."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    for i in prange(n):
+        acc[i, 0] = 0.0
+        acc[i, 1] = 0.0
+        if kind[i] != FLUID:
+            continue
+        # local Laplace pressure from the surface layer around i
+        sw = 0.0
+        sk = 0.0
+        if flags[i] == 1:
+            sw = w_m4(0.0, hk)
+            sk = sw * kappa[i]
+        gx = 0.0
+        gy = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r >= support or r == 0.0:
+                continue
+            if kind[j] == FLUID and flags[j] == 1:
+                w = w_m4(r, hk)
+                sw += w
+                sk += w * kappa[j]
+            dw = dw_m4_tc(r, hk) if grad_mode == 1 else dw_m4(r, hk)
+            f = mass[j] / rho[j] * dw / r
+            gx += f * dx
+            gy += f * dy
+        if sw <= 0.0:
+            continue
+        pl = gamma[i] * sk / sw
+        acc[i, 0] = 2.0 * pl / rho[i] * gx
+        acc[i, 1] = 2.0 * pl / rho[i] * gy
+
+
+@njit(cache=True)
+def remove_net_force(kind, flags, mass, acc):
+    """Subtract the net capillary force, shared equally among the surface particles.
+
+    For a free liquid body (a surface that closes on itself, no wall) the exact
+    capillary force has no resultant (the integral of kappa n ds over a closed curve
+    vanishes); the fit's particle-scale noise leaves one, which pushes the body off
+    (an elliptical water drop at R0 = 10 d: its centre drifted 0.4 R0 in 0.3 s).
+    Where a surface meets a wall the resultant is the contact-line force and is not
+    zero: the backend refuses this on scenes with walls."""
+    fx = 0.0
+    fy = 0.0
+    count = 0
+    for i in range(kind.shape[0]):
+        if kind[i] == FLUID and flags[i] == 1:
+            fx += mass[i] * acc[i, 0]
+            fy += mass[i] * acc[i, 1]
+            count += 1
+    if count == 0:
+        return
+    fx /= count
+    fy /= count
+    for i in range(kind.shape[0]):
+        if kind[i] == FLUID and flags[i] == 1:
+            acc[i, 0] -= fx / mass[i]
+            acc[i, 1] -= fy / mass[i]
 
 
 def capillary_dt_limit(rho, gamma, hk):

@@ -14,6 +14,7 @@ import pytest
 from sphbench import cli
 from sphbench.cases import CASES_DIR, CaseError, load_case
 from sphbench.expressions import ExpressionError, evaluate
+from sphbench.materials import load_library
 from sphbench.metrics import REFERENCES
 
 HYDROSTATIC = CASES_DIR / "hydrostatic.toml"
@@ -127,7 +128,7 @@ BAD_FILES = [
      "[geometry]: needs at least one [[geometry.fluid]] block"),
     ("unknown material", edit(('material = "water"', 'material = "watr"')),
      "[[geometry.fluid]] #1 material: unknown material 'watr' (did you mean 'water'?); "
-     "the library (materials.toml) has: ice, silicone_oil_kf96_100cs, water"),
+     "the library (materials.toml) has: " + ", ".join(sorted(load_library()))),
     ("unknown name in a parameter", edit(('W = "2 * H"', 'W = "2 * Hh"')),
      "[parameters] W: unknown name 'Hh' in '2 * Hh'; parameters: H, W, g"),
     ("unknown name in the geometry", edit(('size = ["W", "1.5 * H"]', 'size = ["W", "1.5 * depth"]')),

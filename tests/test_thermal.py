@@ -249,6 +249,7 @@ def test_moving_scene_takes_the_coupled_path_and_conserves_heat(tmp_path):
     colder than the water: heat leaves through the tank, nothing freezes."""
     text = (CASES_DIR / "hydrostatic.toml").read_text()
     text = text.replace("[sweep]\nresolution = [40, 20, 80]\n", "")
+    text = re.sub(r"\[benchmark\]\n(.+\n)+", "", text)     # it names sweep points
     text = text.replace('modules = ["gravity", "viscosity", "free_surface"]',
                         'modules = ["gravity", "viscosity", "free_surface", "heat_conduction"]')
     text = text.replace('size = ["W", "H"]', 'size = ["W", "H"]\ntemperature = 293.15')

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..interface import WALL
+from .step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, outside_bounds
 
 
 @njit(cache=True)
@@ -132,3 +133,22 @@ def brute_force_pairs(pos: np.ndarray, kind: np.ndarray, radius: float) -> set[t
     mask = (d < radius) & ~ww
     np.fill_diagonal(mask, False)
     return set(zip(*np.nonzero(mask)))
+
+
+@njit(cache=True)
+def refresh_neighbour_list(pos, kind, pos_ref, start, index, support, skin, bounds):
+    """Keep a Verlet list valid: rebuild it (radius support + skin) if some particle
+    moved more than skin/2 since the last build (``pos_ref``, updated on a rebuild);
+    refuse non-finite positions and fluid outside ``bounds``.
+
+    Returns (status, rebuilt 0/1, start, index), status from ``step_checks``."""
+    moved = max_displacement(pos, pos_ref, kind)
+    if not math.isfinite(moved):
+        return STATUS_NONFINITE, 0, start, index
+    if moved <= 0.5 * skin:
+        return STATUS_OK, 0, start, index
+    if outside_bounds(pos, kind, bounds):
+        return STATUS_LEFT_DOMAIN, 0, start, index
+    start, index = build_neighbour_list(pos, kind, support + skin)
+    pos_ref[:, :] = pos
+    return STATUS_OK, 1, start, index

@@ -21,14 +21,14 @@ allocated once per call, none inside the step loop.
 ``advance`` returns a status: 0 reached t_end, 1 non-finite values,
 2 correction loop hit its cap, 3 a fluid particle left the domain bounds.
 """
-import math
-
 import numpy as np
 from numba import njit, prange
 
 from ..common.density import summation_density
 from ..common.free_surface import centroid_offset, flag_surface
-from ..common.neighbours import build_neighbour_list, max_displacement
+from ..common.gravity import gravity_factor
+from ..common.neighbours import refresh_neighbour_list
+from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
 from ..common.viscosity import viscous_acceleration
 from ..common.walls import keep_off_wall_faces
 from ..interface import FLUID
@@ -36,18 +36,7 @@ from .density_correction import correct_density, relax_deficit
 
 RK_STAGES = np.array([0.25, 1.0 / 3.0, 0.5, 1.0])
 
-STATUS_OK = 0
-STATUS_NONFINITE = 1
-STATUS_NOT_CONVERGED = 2
-STATUS_LEFT_DOMAIN = 3
-
-
-@njit(cache=True)
-def gravity_factor(t, ramp):
-    """Adami et al. (2012) gravity ramp: 1/2 (sin((t/ramp - 1/2) pi) + 1) for t < ramp."""
-    if ramp <= 0.0 or t >= ramp:
-        return 1.0
-    return 0.5 * (math.sin((t / ramp - 0.5) * math.pi) + 1.0)
+STATUS_NOT_CONVERGED = 2    # besides step_checks' STATUS_OK, STATUS_NONFINITE, STATUS_LEFT_DOMAIN
 
 
 @njit(cache=True, parallel=True)
@@ -74,53 +63,6 @@ def _velocity_from_displacement(pos, pos_old, vel, kind, dt):
         if kind[i] == FLUID:
             vel[i, 0] = (pos[i, 0] - pos_old[i, 0]) / dt
             vel[i, 1] = (pos[i, 1] - pos_old[i, 1]) / dt
-
-
-@njit(cache=True)
-def _outside(pos, kind, bounds):
-    for i in range(pos.shape[0]):
-        if kind[i] == FLUID and not (bounds[0] <= pos[i, 0] <= bounds[1] and bounds[2] <= pos[i, 1] <= bounds[3]):
-            return True
-    return False
-
-
-@njit(cache=True)
-def _refresh_neighbours(pos, kind, pos_ref, start, index, support, skin, bounds):
-    """Rebuild the Verlet list if some particle moved more than skin/2 since the
-    last build; refuse non-finite positions and particles outside the bounds.
-    Returns (status, rebuilt 0/1, start, index)."""
-    moved = max_displacement(pos, pos_ref, kind)
-    if not math.isfinite(moved):
-        return STATUS_NONFINITE, 0, start, index
-    if moved <= 0.5 * skin:
-        return STATUS_OK, 0, start, index
-    if _outside(pos, kind, bounds):
-        return STATUS_LEFT_DOMAIN, 0, start, index
-    start, index = build_neighbour_list(pos, kind, support + skin)
-    pos_ref[:, :] = pos
-    return STATUS_OK, 1, start, index
-
-
-@njit(cache=True)
-def _fluid_stats(pos, vel, mass, kind, bounds):
-    ke = 0.0
-    vmax = 0.0
-    finite = True
-    inside = True
-    for i in range(pos.shape[0]):
-        if kind[i] != FLUID:
-            continue
-        u = vel[i, 0]
-        v = vel[i, 1]
-        s2 = u * u + v * v
-        if not (math.isfinite(s2) and math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1])):
-            finite = False
-            continue
-        ke += 0.5 * mass[i] * s2
-        vmax = max(vmax, math.sqrt(s2))
-        if pos[i, 0] < bounds[0] or pos[i, 0] > bounds[1] or pos[i, 1] < bounds[2] or pos[i, 1] > bounds[3]:
-            inside = False
-    return ke, vmax, finite, inside
 
 
 @njit(cache=True)
@@ -151,7 +93,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
     h = dt
     while k < step_end:
         t = k * dt
-        status, rebuilt, start, index = _refresh_neighbours(pos, kind, pos_ref, start, index, support, skin, bounds)
+        status, rebuilt, start, index = refresh_neighbour_list(pos, kind, pos_ref, start, index, support, skin, bounds)
         n_rebuilds += rebuilt
         if status != STATUS_OK:
             break
@@ -170,7 +112,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
             _explicit_update(vel, v0, acc, kind, h, 1.0, gf * gx, gf * gy)
         # 2. inertial move
         _move(pos, pos_old, vel, kind, h)
-        status, rebuilt, start, index = _refresh_neighbours(pos, kind, pos_ref, start, index, support, skin, bounds)
+        status, rebuilt, start, index = refresh_neighbour_list(pos, kind, pos_ref, start, index, support, skin, bounds)
         n_rebuilds += rebuilt
         if status != STATUS_OK:
             break
@@ -200,7 +142,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
         # 5. velocity from displacement
         _velocity_from_displacement(pos, pos_old, vel, kind, h)
         t = (k + 1) * dt
-        ke, vmax, finite, inside = _fluid_stats(pos, vel, mass, kind, bounds)
+        ke, vmax, finite, inside = fluid_stats(pos, vel, mass, kind, bounds)
         d_time[k] = t
         d_dt[k] = h
         d_iter[k] = it

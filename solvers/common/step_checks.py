@@ -1,0 +1,51 @@
+"""What a compiled step loop checks after a step: are positions and velocities
+finite, is every fluid particle inside the domain bounds, and the run-level
+diagnostics that cost one pass over the particles (fluid kinetic energy, largest
+fluid speed).
+
+The status codes are shared by the step loops of every built-in backend and
+are turned into :class:`~sphbench.solvers.interface.SimulationBlowUp`
+messages by the backend.
+"""
+import math
+
+from numba import njit
+
+from ..interface import FLUID
+
+STATUS_OK = 0
+STATUS_NONFINITE = 1
+STATUS_LEFT_DOMAIN = 3
+
+
+@njit(cache=True)
+def outside_bounds(pos, kind, bounds):
+    """True if some fluid particle lies outside (xmin, xmax, ymin, ymax) = ``bounds``."""
+    for i in range(pos.shape[0]):
+        if kind[i] == FLUID and not (bounds[0] <= pos[i, 0] <= bounds[1] and bounds[2] <= pos[i, 1] <= bounds[3]):
+            return True
+    return False
+
+
+@njit(cache=True)
+def fluid_stats(pos, vel, mass, kind, bounds):
+    """(kinetic energy [J m-1], largest speed [m s-1], all finite, all inside the bounds)
+    over the fluid rows."""
+    ke = 0.0
+    vmax = 0.0
+    finite = True
+    inside = True
+    for i in range(pos.shape[0]):
+        if kind[i] != FLUID:
+            continue
+        u = vel[i, 0]
+        v = vel[i, 1]
+        s2 = u * u + v * v
+        if not (math.isfinite(s2) and math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1])):
+            finite = False
+            continue
+        ke += 0.5 * mass[i] * s2
+        vmax = max(vmax, math.sqrt(s2))
+        if pos[i, 0] < bounds[0] or pos[i, 0] > bounds[1] or pos[i, 1] < bounds[2] or pos[i, 1] > bounds[3]:
+            inside = False
+    return ke, vmax, finite, inside

@@ -21,6 +21,7 @@ ENTRY_POINT_GROUP = "sphbench.backends"
 
 BUILTIN = {
     "isph-numba": "sphbench.solvers.isph_numba.backend:ISPHNumba",
+    "wcsph-numba": "sphbench.solvers.wcsph_numba.backend:WCSPHNumba",
 }
 
 

@@ -6,10 +6,12 @@
   sphbench validate CASE ...   check case files without running them
   sphbench schema              print the case-file schema
   sphbench report CASE ...     summary table and figures of a case's results
+  sphbench check BACKEND       run the backend conformance kit (one line per check)
 
 Errors in the input (a malformed case, an unknown backend, unsupported
 physics, a bad option) print one line naming the file and key and exit 2; a
-run that blows up keeps its partial result, prints why and exits 3.
+run that blows up keeps its partial result, prints why and exits 3; a gate
+(--gates) or a conformance check that fails exits 4.
 """
 from __future__ import annotations
 
@@ -114,6 +116,23 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_check(args) -> int:
+    from sphbench.solvers.conformance import CHECKS, check_backend
+
+    unknown = [c for c in args.only if c not in CHECKS]
+    if unknown:
+        print(f"sphbench: error: unknown check(s) {', '.join(unknown)}; checks: {', '.join(CHECKS)}", file=sys.stderr)
+        return EXIT_INPUT
+
+    def show(r):
+        print(f"{r.status:4s} {r.name}: {r.message} ({r.seconds:.1f} s)", flush=True)
+
+    report = check_backend(args.backend, checks=args.only or None, on_result=show)
+    print(f"{report.backend}: " + ("conforms" if report.passed else
+                                   f"FAILS {', '.join(r.name for r in report.failed)}"))
+    return 0 if report.passed else EXIT_GATE
+
+
 def cmd_schema(args) -> int:
     from .case_schema import describe
 
@@ -144,6 +163,10 @@ def main(argv: list[str] | None = None) -> int:
     rp = sub.add_parser("report", help="tables and figures of a case's results under reports/CASE")
     rp.add_argument("case", nargs="+")
     rp.set_defaults(func=cmd_report)
+    ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
+    ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")
+    ck.add_argument("--only", action="append", default=[], metavar="CHECK", help="run only this check (repeatable)")
+    ck.set_defaults(func=cmd_check)
     args = p.parse_args(argv)
     try:
         return args.func(args)

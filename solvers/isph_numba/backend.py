@@ -19,7 +19,7 @@ from ..common.kernels import kernel_scale
 from ..common.neighbours import build_neighbour_list, cell_order
 from ..common.walls import extrapolate_wall_pressure
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene,
-                         SimulationBlowUp)
+                         SimulationBlowUp, check_supported)
 from . import stepper
 from .variants import VARIANTS, resolve_variant
 
@@ -88,6 +88,7 @@ class ISPHNumba(Backend):
         return opts
 
     def run(self, scene: Scene, progress=None) -> RunOutput:
+        check_supported(self, scene)
         opts = self.resolved_options(scene)
         num = scene.numerics
         d = scene.spacing
@@ -134,13 +135,17 @@ class ISPHNumba(Backend):
         out_steps = sorted({int(round(float(x) / dt)) for x in scene.output_times})
         n_steps_est = out_steps[-1] + 1
         diag = {k: np.zeros(n_steps_est) for k in ("time", "dt", "iter", "err", "ke", "vmax", "guard")}
-        frames: dict[str, list] = {k: [] for k in ("x", "y", "u", "v", "p", "rho", "is_surface")}
+        # without the free_surface module nothing is detected: no surface density
+        # substitution (surface_mode 2) and no is_surface output
+        surface_on = "free_surface" in scene.physics
+        frames: dict[str, list] = {k: [] for k in ("x", "y", "u", "v", "p", "rho")
+                                   + (("is_surface",) if surface_on else ())}
         frame_times: list[float] = []
         wall_p = np.zeros(len(pos))
         smooth_p = np.zeros(len(pos))
         average_p = opts["pressure_output"] == "kernel-average"
 
-        surface_mode = _SURFACE_MODES[opts["surface_density"]]
+        surface_mode = _SURFACE_MODES[opts["surface_density"]] if surface_on else 2
         offset = np.zeros(len(pos))
         ones = np.ones(len(pos))
 
@@ -150,7 +155,7 @@ class ISPHNumba(Backend):
             if average_p:
                 shepard_average(pos, mass, rho, kind, wall_p, start, index, hk, smooth_p)
                 wall_p[:] = smooth_p
-            if surface_mode == 2:   # flags not kept up to date by the step loop
+            if surface_on and surface_mode == 2:   # flags not kept up to date by the step loop
                 centroid_offset(pos, kind, start, index, hk, offset)
                 flag_surface(offset, kind, thr, surf)
             frame_times.append(t)
@@ -160,7 +165,8 @@ class ISPHNumba(Backend):
             frames["v"].append(vel[inv, 1].copy())
             frames["p"].append(wall_p[inv].copy())
             frames["rho"].append(rho[inv].copy())
-            frames["is_surface"].append(surf[inv].astype(np.int8))
+            if surface_on:
+                frames["is_surface"].append(surf[inv].astype(np.int8))
 
         k = 0
         rebuilds = 0
@@ -174,7 +180,7 @@ class ISPHNumba(Backend):
                 pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_ref, start, index,
                 k, k_out, dt, gx, gy, ramp, hk, skin, alpha, tol,
                 int(opts["min_correction_iterations"]), int(opts["max_correction_iterations"]),
-                opts["correction"] == "one-sided", _SURFACE_MODES[opts["surface_density"]], use_deficit,
+                opts["correction"] == "one-sided", surface_mode, use_deficit,
                 thr, 1 if opts["time_integrator"] == "jameson-rk4" else 0, av_alpha, av_c, viscous,
                 _GRAD_MODES[opts["pressure_kernel_gradient"]],
                 bool(opts["wall_pressure_gravity"]), bool(opts["compression_rate_limit"]),

@@ -1,0 +1,36 @@
+"""The SPH continuity equation (Monaghan 1992), the density rate of weakly
+compressible SPH:
+
+    d rho_a / dt = sum_b m_b (v_a - v_b) . grad_a W_ab          [kg m^-3 s^-1]
+
+over fluid and wall neighbours (walls at rest, v_b = 0).  Unlike the
+summation density it does not drop at a free surface, so a resting fluid
+starts, and stays, at its reference density there.
+"""
+import math
+
+from numba import njit, prange
+
+from ..interface import FLUID
+from .kernels import dw_m4
+
+
+@njit(cache=True, parallel=True)
+def continuity_rate(pos, vel, mass, kind, start, index, hk, drho):
+    """Writes d rho / dt into fluid rows of ``drho`` (0 in wall rows)."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    for i in prange(n):
+        s = 0.0
+        if kind[i] == FLUID:
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                r = math.sqrt(dx * dx + dy * dy)
+                if r < support and r > 0.0:
+                    uj = vel[j, 0] if kind[j] == FLUID else 0.0
+                    vj = vel[j, 1] if kind[j] == FLUID else 0.0
+                    # v_ab . grad_a W_ab = dW/dr (v_ab . r_ab) / r
+                    s += mass[j] * dw_m4(r, hk) / r * ((vel[i, 0] - uj) * dx + (vel[i, 1] - vj) * dy)
+        drho[i] = s

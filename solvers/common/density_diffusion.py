@@ -1,0 +1,106 @@
+"""delta-SPH density diffusion: a numerical diffusion of the continuity density
+that removes the high-frequency pressure noise of weakly compressible SPH.
+
+Antuono, Colagrossi, Marrone & Molteni (2010), Comput. Phys. Commun. 181,
+532-549, eqs. (5)-(6) ("delta-SPH"):
+
+    D_a = delta h c0 sum_b psi_ab . grad_a W_ab V_b,       V_b = m_b / rho_b
+    psi_ab = 2 (rho_b - rho_a) (r_b - r_a) / |r_ab|^2 - (<grad rho>^L_a + <grad rho>^L_b)
+
+with the renormalised density gradient
+
+    <grad rho>^L_a = sum_b (rho_b - rho_a) L_a grad_a W_ab V_b,
+    L_a = [ sum_b (r_b - r_a) (x) grad_a W_ab V_b ]^-1.
+
+The gradient term makes psi vanish for a linear density field, so the
+diffusion leaves a hydrostatic column alone, also where the kernel is
+truncated (free surface, walls); Molteni & Colagrossi (2009)'s original form
+is the same without it (``use_gradient = False``), which under gravity
+diffuses the hydrostatic density gradient itself and makes a resting column
+sag.  ``delta`` = 0.1 is the usual value.
+
+Sums run over fluid neighbours only (walls are left out of the diffusion, as
+Antuono et al. do for solid boundaries: the renormalisation keeps the
+gradient exact where the fluid kernel is truncated by a wall).  Where L_a is
+near-singular (a particle with almost no neighbours) the gradient is taken as
+zero.  ``h`` here is the kernel scale h_k.
+"""
+import math
+
+from numba import njit, prange
+
+from ..interface import FLUID
+from .kernels import dw_m4
+
+
+@njit(cache=True, parallel=True)
+def renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad):
+    """<grad rho>^L [kg m^-4] of fluid rows into ``grad`` (N, 2); 0 in wall rows."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    for i in prange(n):
+        gx = 0.0
+        gy = 0.0
+        if kind[i] == FLUID:
+            mxx = 0.0
+            mxy = 0.0
+            myx = 0.0
+            myy = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                if kind[j] != FLUID:
+                    continue
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                r = math.sqrt(dx * dx + dy * dy)
+                if r < support and r > 0.0:
+                    f = mass[j] / rho[j] * dw_m4(r, hk) / r     # grad_a W_ab V_b = f r_ab
+                    # (r_b - r_a) (x) grad_a W_ab V_b = -f r_ab (x) r_ab
+                    mxx -= f * dx * dx
+                    mxy -= f * dx * dy
+                    myx -= f * dy * dx
+                    myy -= f * dy * dy
+                    drho = rho[j] - rho[i]
+                    gx += drho * f * dx
+                    gy += drho * f * dy
+            det = mxx * myy - mxy * myx
+            scale = 0.5 * (mxx + myy)
+            if abs(det) > 1e-3 * scale * scale:
+                lx = (myy * gx - mxy * gy) / det
+                ly = (-myx * gx + mxx * gy) / det
+                gx = lx
+                gy = ly
+            else:
+                gx = 0.0
+                gy = 0.0
+        grad[i, 0] = gx
+        grad[i, 1] = gy
+
+
+@njit(cache=True, parallel=True)
+def add_density_diffusion(pos, mass, rho, kind, start, index, hk, delta, c0, grad, use_gradient, drho):
+    """Adds D_a [kg m^-3 s^-1] to fluid rows of ``drho``.  ``grad`` is read only when
+    ``use_gradient`` (Antuono et al. 2010); otherwise Molteni & Colagrossi (2009)."""
+    n = pos.shape[0]
+    support = 2.0 * hk
+    coef = delta * hk * c0
+    for i in prange(n):
+        if kind[i] != FLUID:
+            continue
+        s = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if kind[j] != FLUID:
+                continue
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            r = math.sqrt(r2)
+            if r < support and r > 0.0:
+                f = mass[j] / rho[j] * dw_m4(r, hk) / r         # grad_a W_ab V_b = f r_ab
+                # psi_ab . r_ab, with r_b - r_a = -r_ab
+                psi_r = -2.0 * (rho[j] - rho[i])
+                if use_gradient:
+                    psi_r -= (grad[i, 0] + grad[j, 0]) * dx + (grad[i, 1] + grad[j, 1]) * dy
+                s += psi_r * f
+        drho[i] += coef * s

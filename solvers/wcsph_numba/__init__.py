@@ -1,0 +1,1 @@
+"""``wcsph-numba``: weakly compressible SPH (see ``backend``)."""

@@ -1,0 +1,270 @@
+"""``wcsph-numba``: weakly compressible SPH (Monaghan 1994) with delta-SPH density
+diffusion, numba.
+
+A genuinely different method from ``isph-numba``: the pressure comes from the
+density through an equation of state (Tait, artificial sound speed c0), the
+density from the continuity equation, and there is no correction loop; the
+time step is explicit and adaptive.  Kernel, neighbour search, pressure
+gradient, Morris viscosity, walls (Adami et al. 2012), free-surface detection,
+gravity ramp and step checks are the same code as ``isph-numba``'s, from
+``sphbench.solvers.common``; the loop is in ``stepper``.
+
+Choices a case cannot see (documented for reviewers):
+
+* **Sound speed.**  c0 = ``sound_speed_factor`` x U, U = ``expected_max_speed`` if
+  given, else sqrt(2 |g| H) with H the fluid's extent along g, or the largest
+  initial fluid speed if that is larger (measured against the walls; a scene
+  without walls measures it against the fluid's centre-of-mass velocity, so
+  that c0 does not depend on the frame).  A scene with neither gravity nor
+  motion has no speed scale: it must give ``expected_max_speed`` or ``sound_speed``.
+* **Time step.**  Adaptive (see ``stepper``); the case's ``numerics.dt`` (the
+  fixed step of ``isph-numba``) is used as an upper bound only.  The binding
+  criterion is reported (``binding_dt_criterion``, the most frequent one; the
+  share of each as ``dt_binding_share_*``) and every step's dt is in the
+  ``dt`` diagnostic.
+* **Output frames** are taken exactly at the scene's output times: the step
+  before an output time is shortened to land on it (no interpolation).
+* **Free surface.**  WCSPH needs no surface detection (p = 0 where rho = rho0
+  comes from the equation of state); with ``free_surface`` on, surface
+  particles are detected (centroid offset, as in ``isph-numba``) at every frame
+  and reported as ``is_surface``.  Without it no ``is_surface`` is written.
+* **Density.**  Fluid starts at rho0; ``numerics.density_tolerance`` (a
+  correction-loop tolerance) is not used.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..common.equation_of_state import TAIT_GAMMA, artificial_sound_speed, free_fall_speed
+from ..common.free_surface import centroid_offset, flag_surface
+from ..common.kernels import kernel_scale
+from ..common.neighbours import build_neighbour_list, cell_order
+from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
+                         SimulationBlowUp, check_supported)
+from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE
+from . import stepper
+
+VERSION = "0.1.0"
+_DIFFUSION = {"antuono": stepper.DIFFUSION_ANTUONO, "molteni": stepper.DIFFUSION_MOLTENI,
+              "off": stepper.DIFFUSION_OFF}
+
+_GRAD_MODES = {"m4": 0, "thomas-couchman": 1}
+
+_STATUS_TEXT = {
+    STATUS_NONFINITE: "non-finite position or velocity",
+    STATUS_LEFT_DOMAIN: "a fluid particle left the domain bounds",
+    stepper.STATUS_DT_COLLAPSED: "the adaptive time step collapsed (accelerations out of bounds)",
+}
+
+
+class WCSPHNumba(Backend):
+    name = "wcsph-numba"
+    version = VERSION
+    description = "Weakly compressible SPH: Tait EOS, delta-SPH (Antuono et al. 2010), symplectic adaptive dt, numba"
+    supports = frozenset({"gravity", "viscosity", "free_surface"})
+    options = {
+        "sound_speed_factor": (10.0, "c0 = factor x the expected largest flow speed (> 1)"),
+        "expected_max_speed": (None, "the expected largest flow speed U [m/s] (default: sqrt(2 |g| H) or the "
+                               "largest initial speed)"),
+        "sound_speed": (None, "c0 [m/s] given directly (overrides the two above)"),
+        "density_diffusion": ("antuono", "delta-SPH form: 'antuono' (2010, renormalised gradient), "
+                              "'molteni' (Molteni & Colagrossi 2009) or 'off'"),
+        "pressure_kernel_gradient": ("thomas-couchman", "kernel gradient of the pressure force: 'm4' or "
+                                     "'thomas-couchman' (no pairing instability under compression at h = 2d)"),
+        "delta": (0.1, "delta-SPH coefficient (>= 0; 0.1 usual)"),
+        "wall_clearance": (0.0, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
+        "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
+    }
+
+    def resolved_options(self, scene: Scene) -> dict:
+        given = dict(scene.backend_options)
+        unknown = sorted(set(given) - set(self.options))
+        if unknown:
+            raise BackendOptionError(f"unknown option(s) {', '.join(unknown)} for backend '{self.name}'; "
+                                     f"allowed: {', '.join(sorted(self.options))}")
+        opts = {k: v[0] for k, v in self.options.items()}
+        opts.update(given)
+        if opts["density_diffusion"] not in _DIFFUSION:
+            raise BackendOptionError(f"backend option density_diffusion must be one of {', '.join(_DIFFUSION)}; "
+                                     f"got {opts['density_diffusion']!r}")
+        if opts["pressure_kernel_gradient"] not in _GRAD_MODES:
+            raise BackendOptionError(f"backend option pressure_kernel_gradient must be one of {', '.join(_GRAD_MODES)}; "
+                                     f"got {opts['pressure_kernel_gradient']!r}")
+        for key, lo, strict, optional in (("sound_speed_factor", 1.0, True, False), ("delta", 0.0, False, False),
+                                          ("wall_clearance", 0.0, False, False), ("neighbour_skin", 0.0, True, False),
+                                          ("expected_max_speed", 0.0, True, True), ("sound_speed", 0.0, True, True)):
+            v = opts[key]
+            if optional and v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or not (v > lo if strict else v >= lo):
+                raise BackendOptionError(f"backend option {key} must be a number {'>' if strict else '>='} {lo:g}, "
+                                         f"got {v!r}")
+        opts["sound_speed_m_s"], opts["speed_scale_m_s"] = self._sound_speed(scene, opts)
+        return opts
+
+    def _sound_speed(self, scene: Scene, opts: dict) -> tuple[float, float]:
+        if opts["sound_speed"] is not None:
+            return float(opts["sound_speed"]), float("nan")
+        if opts["expected_max_speed"] is not None:
+            u = float(opts["expected_max_speed"])
+        else:
+            fluid = scene.kind == FLUID
+            gx, gy = scene.gravity if "gravity" in scene.physics else (0.0, 0.0)
+            g = math.hypot(gx, gy)
+            u = 0.0
+            if g > 0.0 and fluid.any():
+                along = scene.position[fluid] @ np.array([gx, gy]) / g
+                u = free_fall_speed(g, float(along.max() - along.min()) + scene.spacing)
+            v = np.asarray(scene.velocity, dtype=float)[fluid]
+            if len(v):
+                if not np.any(scene.kind == WALL):      # no walls: the centre-of-mass frame
+                    m = scene.mass[fluid]
+                    v = v - (m[:, None] * v).sum(axis=0) / m.sum()
+                u = max(u, float(np.sqrt((v ** 2).sum(axis=1)).max()))
+            if not u > 0.0:
+                raise BackendOptionError(
+                    f"backend '{self.name}': case '{scene.case}' has neither gravity nor motion, so there is no "
+                    "speed to scale the artificial sound speed from; give backend option expected_max_speed "
+                    "or sound_speed")
+        return artificial_sound_speed(u, opts["sound_speed_factor"]), u
+
+    def run(self, scene: Scene, progress=None) -> RunOutput:
+        check_supported(self, scene)
+        opts = self.resolved_options(scene)
+        num = scene.numerics
+        d = scene.spacing
+        hk = kernel_scale(float(num["h_factor"]) * d, str(num["kernel_support"]))
+        dt_max = float(num["dt"]) if "dt" in num else math.inf
+        skin = float(opts["neighbour_skin"]) * d
+        ramp = float(num.get("gravity_ramp_time", 0.0))
+        thr = float(num.get("surface_threshold", 0.15)) * d
+        c0 = opts["sound_speed_m_s"]
+
+        order = cell_order(np.ascontiguousarray(scene.position, dtype=np.float64), 2.0 * hk + skin)
+        pos = np.ascontiguousarray(scene.position[order], dtype=np.float64)
+        vel = np.ascontiguousarray(scene.velocity[order], dtype=np.float64)
+        mass = np.ascontiguousarray(scene.mass[order], dtype=np.float64)
+        kind = np.ascontiguousarray(scene.kind[order], dtype=np.int8)
+        vel[kind != FLUID] = 0.0
+        mat = scene.material[order]
+        rho0 = np.array([scene.materials[m].density for m in mat], dtype=np.float64)
+        nu = np.array([scene.materials[m].kinematic_viscosity for m in mat], dtype=np.float64)
+        viscous = "viscosity" in scene.physics
+        mu = rho0 * nu if viscous else np.zeros_like(rho0)
+        nu_max = float(nu[kind == FLUID].max()) if viscous and np.any(kind == FLUID) else 0.0
+        b = rho0 * c0 * c0 / TAIT_GAMMA
+        rho = rho0.copy()
+        p = np.zeros(len(pos))
+        gx, gy = scene.gravity if "gravity" in scene.physics else (0.0, 0.0)
+        bounds = np.array(scene.bounds, dtype=np.float64)
+        faces = np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6)
+        inv = np.empty_like(order)
+        inv[order] = np.arange(len(order))
+        surface_on = "free_surface" in scene.physics
+
+        start, index = build_neighbour_list(pos, kind, 2.0 * hk + skin)
+        pos_ref = pos.copy()
+        # diagnostics sized for the run at the CFL step with a flow at the expected speed;
+        # grown between output intervals when the run takes more steps
+        dt_guess, _ = stepper.stable_dt(hk, c0, 0.0, nu_max, math.hypot(gx, gy), dt_max)
+        dt_min = 1e-6 * dt_guess
+        capacity = int(scene.end_time / dt_guess * 1.5) + 16
+        diag = {k: np.zeros(capacity) for k in ("time", "dt", "ke", "vmax", "guard", "err")}
+        diag["binding"] = np.zeros(capacity, dtype=np.int8)
+        names = ["x", "y", "u", "v", "p", "rho"] + (["is_surface"] if surface_on else [])
+        frames: dict[str, list] = {k: [] for k in names}
+        frame_times: list[float] = []
+        offset = np.zeros(len(pos))
+        surf = np.zeros(len(pos), dtype=np.int8)
+
+        def take_frame(t):
+            frame_times.append(t)
+            frames["x"].append(pos[inv, 0].copy())
+            frames["y"].append(pos[inv, 1].copy())
+            frames["u"].append(vel[inv, 0].copy())
+            frames["v"].append(vel[inv, 1].copy())
+            frames["p"].append(p[inv].copy())
+            frames["rho"].append(rho[inv].copy())
+            if surface_on:
+                centroid_offset(pos, kind, start, index, hk, offset)
+                flag_surface(offset, kind, thr, surf)
+                frames["is_surface"].append(surf[inv].astype(np.int8))
+
+        out_times = [float(x) for x in scene.output_times]
+        t = 0.0
+        k = 0
+        rebuilds = 0
+        status = stepper.STATUS_OK
+        wall0 = time.perf_counter()
+        if out_times and out_times[0] <= 0.0:
+            take_frame(0.0)
+            out_times = out_times[1:]
+        for t_out in out_times:
+            while t < t_out and status == stepper.STATUS_OK:
+                if k >= len(diag["time"]) - 1:
+                    for key in diag:
+                        diag[key] = np.concatenate([diag[key], np.zeros_like(diag[key])])
+                status, t, k, start, index, nr = stepper.advance(
+                    pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
+                    t, t_out, k, dt_max, dt_min, gx, gy, ramp, hk, skin, c0, nu_max, viscous,
+                    _DIFFUSION[opts["density_diffusion"]], float(opts["delta"]),
+                    _GRAD_MODES[opts["pressure_kernel_gradient"]], faces,
+                    float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d, bounds,
+                    diag["time"], diag["dt"], diag["binding"], diag["ke"], diag["vmax"], diag["guard"], diag["err"])
+                rebuilds += nr
+            if status != stepper.STATUS_OK:
+                break      # the frames so far (all at output times) are the partial result
+            take_frame(t_out)
+            if progress is not None:
+                progress(t, scene.end_time, f"{k} steps, dt {diag['dt'][k - 1]:.3g} s" if k else "")
+        wall_time = time.perf_counter() - wall0
+        out = self._output(frame_times, frames, diag, k)
+        n = len(pos)
+        nfluid = int(np.count_nonzero(kind == FLUID))
+        codes = diag["binding"][:k]
+        share = {name: float(np.mean(codes == i)) if k else 0.0 for i, name in enumerate(stepper.DT_CRITERIA)}
+        physical = {name: s for name, s in share.items() if name != "output_time"}
+        out.info.update({
+            "steps": k,
+            "solver_wall_time_s": wall_time,
+            "particle_steps_per_s": n * k / wall_time if wall_time > 0 else float("nan"),
+            "fluid_particle_steps_per_s": nfluid * k / wall_time if wall_time > 0 else float("nan"),
+            "neighbour_rebuilds": rebuilds,
+            "wall_guard_moves_total": int(diag["guard"][:k].sum()),
+            "kernel_scale_m": hk,
+            "support_radius_m": 2 * hk,
+            "sound_speed_m_s": c0,
+            "speed_scale_m_s": opts["speed_scale_m_s"],
+            "max_mach_number": float(diag["vmax"][:k].max()) / c0 if k else 0.0,
+            "max_density_error": float(diag["err"][:k].max()) if k else 0.0,
+            "mean_dt_s": float(diag["dt"][:k].mean()) if k else float("nan"),
+            "min_dt_s": float(diag["dt"][:k].min()) if k else float("nan"),
+            "binding_dt_criterion": max(physical, key=physical.get) if k else "none",
+            **{f"dt_binding_share_{name}": s for name, s in share.items()},
+            **{f"option_{key}": ("none" if val is None else val) for key, val in opts.items()},
+        })
+        if status != stepper.STATUS_OK:
+            raise SimulationBlowUp(
+                f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
+                f"max density error {diag['err'][k - 1] if k else 0.0:.3g}, c0 = {c0:.3g} m/s)",
+                partial=out, time=t)
+        return out
+
+    @staticmethod
+    def _output(frame_times, frames, diag, k) -> RunOutput:
+        return RunOutput(
+            frame_times=np.array(frame_times),
+            frames={key: np.array(val) for key, val in frames.items()},
+            step_times=diag["time"][:k].copy(),
+            diagnostics={
+                "dt": diag["dt"][:k].copy(),
+                "max_density_error": diag["err"][:k].copy(),
+                "kinetic_energy": diag["ke"][:k].copy(),
+                "max_speed": diag["vmax"][:k].copy(),
+                "wall_guard_moves": diag["guard"][:k].copy(),
+            },
+        )

@@ -15,6 +15,12 @@ from ..interface import FLUID
 from .kernels import dw_m4
 
 
+@njit(cache=True)
+def continuity_pair(m_j, dwdr, r, dvx, dvy, dx, dy):
+    """m_b v_ab . grad_a W_ab = m_b W'(r) (v_ab . r_ab) / r."""
+    return m_j * dwdr / r * (dvx * dx + dvy * dy)
+
+
 @njit(cache=True, parallel=True)
 def continuity_rate(pos, vel, mass, kind, start, index, hk, drho):
     """Writes d rho / dt into fluid rows of ``drho`` (0 in wall rows)."""
@@ -31,6 +37,5 @@ def continuity_rate(pos, vel, mass, kind, start, index, hk, drho):
                 if r < support and r > 0.0:
                     uj = vel[j, 0] if kind[j] == FLUID else 0.0
                     vj = vel[j, 1] if kind[j] == FLUID else 0.0
-                    # v_ab . grad_a W_ab = dW/dr (v_ab . r_ab) / r
-                    s += mass[j] * dw_m4(r, hk) / r * ((vel[i, 0] - uj) * dx + (vel[i, 1] - vj) * dy)
+                    s += continuity_pair(mass[j], dw_m4(r, hk), r, vel[i, 0] - uj, vel[i, 1] - vj, dx, dy)
         drho[i] = s

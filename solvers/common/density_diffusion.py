@@ -77,6 +77,16 @@ def renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad):
         grad[i, 1] = gy
 
 
+@njit(cache=True)
+def diffusion_pair(m_j, rho_i, rho_j, dwdr, r, dx, dy, gx, gy, use_gradient):
+    """psi_ab . grad_a W_ab V_b (without the factor delta h c0); (gx, gy) = <grad rho>^L_a + <grad rho>^L_b."""
+    f = m_j / rho_j * dwdr / r                # grad_a W_ab V_b = f r_ab
+    psi_r = -2.0 * (rho_j - rho_i)            # psi_ab . r_ab, with r_b - r_a = -r_ab
+    if use_gradient:
+        psi_r -= gx * dx + gy * dy
+    return psi_r * f
+
+
 @njit(cache=True, parallel=True)
 def add_density_diffusion(pos, mass, rho, kind, start, index, hk, delta, c0, grad, use_gradient, drho):
     """Adds D_a [kg m^-3 s^-1] to fluid rows of ``drho``.  ``grad`` is read only when
@@ -94,13 +104,8 @@ def add_density_diffusion(pos, mass, rho, kind, start, index, hk, delta, c0, gra
                 continue
             dx = pos[i, 0] - pos[j, 0]
             dy = pos[i, 1] - pos[j, 1]
-            r2 = dx * dx + dy * dy
-            r = math.sqrt(r2)
+            r = math.sqrt(dx * dx + dy * dy)
             if r < support and r > 0.0:
-                f = mass[j] / rho[j] * dw_m4(r, hk) / r         # grad_a W_ab V_b = f r_ab
-                # psi_ab . r_ab, with r_b - r_a = -r_ab
-                psi_r = -2.0 * (rho[j] - rho[i])
-                if use_gradient:
-                    psi_r -= (grad[i, 0] + grad[j, 0]) * dx + (grad[i, 1] + grad[j, 1]) * dy
-                s += psi_r * f
+                s += diffusion_pair(mass[j], rho[i], rho[j], dw_m4(r, hk), r, dx, dy,
+                                    grad[i, 0] + grad[j, 0], grad[i, 1] + grad[j, 1], use_gradient)
         drho[i] += coef * s

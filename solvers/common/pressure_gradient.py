@@ -15,7 +15,13 @@ from .kernels import dw_m4, dw_m4_tc
 
 
 @njit(cache=True)
-def _dw(r, hk, grad_mode):
+def pressure_pair(m_j, pi_over_rho2, p_j, rho_j, dwdr, r):
+    """The pair coefficient f with a_a += f r_ab:  -m_b (p_a/rho_a^2 + p_b/rho_b^2) W'(r) / r."""
+    return -m_j * (pi_over_rho2 + p_j / (rho_j * rho_j)) * dwdr / r
+
+
+@njit(cache=True)
+def kernel_gradient(r, hk, grad_mode):
     return dw_m4_tc(r, hk) if grad_mode == 1 else dw_m4(r, hk)
 
 
@@ -36,7 +42,7 @@ def pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, grad_mode, 
                 dy = pos[i, 1] - pos[j, 1]
                 r = math.sqrt(dx * dx + dy * dy)
                 if r < support and r > 0.0:
-                    f = -mass[j] * (pi + p[j] / (rho[j] * rho[j])) * _dw(r, hk, grad_mode) / r
+                    f = pressure_pair(mass[j], pi, p[j], rho[j], kernel_gradient(r, hk, grad_mode), r)
                     ax += f * dx
                     ay += f * dy
         acc[i, 0] = ax

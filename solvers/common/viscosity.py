@@ -23,6 +23,12 @@ from ..interface import FLUID
 from .kernels import dw_m4
 
 
+@njit(cache=True)
+def morris_pair(m_j, mu_i, mu_j, rho_i, rho_j, r, r2, dwdr, eta2):
+    """The pair coefficient f with a_a += f v_ab:  m_b (mu_a + mu_b)/(rho_a rho_b) r W'(r) / (r^2 + eta^2)."""
+    return m_j * (mu_i + mu_j) / (rho_i * rho_j) * (r * dwdr) / (r2 + eta2)
+
+
 @njit(cache=True, parallel=True)
 def viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, av_alpha, av_c, acc):
     """Writes the viscous (+ artificial) acceleration of fluid rows into ``acc``."""
@@ -48,7 +54,7 @@ def viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, av_alp
                 dvy = vel[i, 1] - vj
                 muj = mu[j] if kind[j] == FLUID else mu[i]
                 # r_ab . grad_a W = r dW/dr
-                f = mass[j] * (mu[i] + muj) / (rho[i] * rho[j]) * (r * dwdr) / (r2 + eta2)
+                f = morris_pair(mass[j], mu[i], muj, rho[i], rho[j], r, r2, dwdr, eta2)
                 ax += f * dvx
                 ay += f * dvy
                 if av_alpha > 0.0:

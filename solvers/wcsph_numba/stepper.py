@@ -34,16 +34,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..common.continuity import continuity_rate
-from ..common.density_diffusion import add_density_diffusion, renormalised_density_gradient
+from ..common.density_diffusion import renormalised_density_gradient
 from ..common.equation_of_state import TAIT_GAMMA, tait_density, tait_pressure
 from ..common.gravity import gravity_factor
 from ..common.neighbours import refresh_neighbour_list
-from ..common.pressure_gradient import pressure_acceleration
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
-from ..common.viscosity import viscous_acceleration
 from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces
 from ..interface import FLUID
+from .pair_rates import pair_rates
 
 STATUS_DT_COLLAPSED = 4
 
@@ -66,7 +64,7 @@ DIFFUSION_ANTUONO = 2
 
 @njit(cache=True)
 def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, viscous,
-          diffusion, delta, c0, grad_mode, ones, grad, accv, acc, drho):
+          diffusion, delta, c0, grad_mode, ones, grad, acc, drho):
     """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of fluid rows at the state (pos, vel, rho).
 
     Fills ``p`` (fluid: Tait; walls: extrapolated) and the wall rows of ``rho``
@@ -75,26 +73,17 @@ def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, v
     tait_pressure(rho, rho0, b, kind, TAIT_GAMMA, p)
     extrapolate_wall_pressure(pos, kind, p, rho, ones, start, index, hk, gx, gy, p)
     tait_density(p, rho0, b, kind, TAIT_GAMMA, rho)
-    pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, grad_mode, acc)
-    if viscous:
-        viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, 0.0, 0.0, accv)
+    use_gradient = diffusion == DIFFUSION_ANTUONO
+    if use_gradient:
+        renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad)
+    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, viscous,
+               delta * hk * c0 if diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
     amax = 0.0
     for i in range(n):
         if kind[i] == FLUID:
-            ax = acc[i, 0] + gx
-            ay = acc[i, 1] + gy
-            if viscous:
-                ax += accv[i, 0]
-                ay += accv[i, 1]
-            acc[i, 0] = ax
-            acc[i, 1] = ay
-            amax = max(amax, math.sqrt(ax * ax + ay * ay))
-    continuity_rate(pos, vel, mass, kind, start, index, hk, drho)
-    if diffusion == DIFFUSION_ANTUONO:
-        renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad)
-        add_density_diffusion(pos, mass, rho, kind, start, index, hk, delta, c0, grad, True, drho)
-    elif diffusion == DIFFUSION_MOLTENI:
-        add_density_diffusion(pos, mass, rho, kind, start, index, hk, delta, c0, grad, False, drho)
+            acc[i, 0] += gx
+            acc[i, 1] += gy
+            amax = max(amax, math.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1]))
     return amax
 
 
@@ -162,7 +151,6 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
     vel0 = np.empty_like(vel)
     rho_step = np.empty(n)
     acc = np.zeros_like(vel)
-    accv = np.zeros_like(vel)
     grad = np.zeros_like(pos)
     drho = np.zeros(n)
     ones = np.ones(n)
@@ -174,7 +162,7 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
     while t < t_end and k < d_time.shape[0]:
         gf = gravity_factor(t, gravity_ramp)
         amax = rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-                     viscous, diffusion, delta, c0, grad_mode, ones, grad, accv, acc, drho)
+                     viscous, diffusion, delta, c0, grad_mode, ones, grad, acc, drho)
         dt, code = stable_dt(hk, c0, vmax, nu_max, amax, dt_max)
         remaining = t_end - t
         if dt >= remaining * (1.0 - 1e-9):
@@ -194,7 +182,7 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
             break
         gf = gravity_factor(t + 0.5 * dt, gravity_ramp)
         rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-              viscous, diffusion, delta, c0, grad_mode, ones, grad, accv, acc, drho)
+              viscous, diffusion, delta, c0, grad_mode, ones, grad, acc, drho)
         # corrector: the full step with the mid-step rates
         _correct(pos, vel, rho, acc, drho, vel0, rho_step, kind, dt)
         guarded = 0

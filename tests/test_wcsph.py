@@ -86,7 +86,8 @@ def test_the_fused_pair_pass_equals_the_one_term_loops():
     continuity_rate(pos, vel, mass, kind, start, index, hk, r1)
     add_density_diffusion(pos, mass, rho, kind, start, index, hk, 0.1, 10.0, grad, True, r1)
     acc, drho = np.zeros_like(pos), np.zeros(len(pos))
-    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, 1, True, 0.1 * hk * 10.0, grad, True, acc, drho)
+    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, 1, 1.0, True, 0.1 * hk * 10.0, grad, True,
+               acc, drho)
     np.testing.assert_allclose(acc[f], (a1 + a2)[f], rtol=1e-10, atol=1e-10 * np.abs(a1).max())
     np.testing.assert_allclose(drho[f], r1[f], rtol=1e-10, atol=1e-10 * np.abs(r1).max())
 

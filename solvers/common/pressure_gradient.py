@@ -11,7 +11,7 @@ import math
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import dw_m4, dw_m4_tc
+from .kernels import dw_m4, dw_m4_tc, lattice_kernel_sum
 
 
 @njit(cache=True)
@@ -47,3 +47,22 @@ def pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, grad_mode, 
                     ay += f * dy
         acc[i, 0] = ax
         acc[i, 1] = ay
+
+
+@njit(cache=True)
+def lattice_gradient_moment(spacing, hk, grad_mode):
+    """M = -sum_b V_b x_ab^2 W'(r_ab) / r_ab over an infinite square lattice of spacing d,
+    V_b = d^2 / (the lattice kernel sum), i.e. the factor by which the SPH gradient of a
+    linear field differs from the exact one on the initial lattice (1 in the continuum).
+
+    At h_k = 2d: 0.9991 for M4, 0.9922 for Thomas-Couchman (whose normalisation TC_NORM
+    is the continuum's).  A backend may divide its pressure force by M so that a
+    hydrostatic pressure gradient is balanced exactly on the lattice."""
+    n = int(math.ceil(2.0 * hk / spacing)) + 1
+    total = 0.0
+    for i in range(-n, n + 1):
+        for j in range(-n, n + 1):
+            r = spacing * math.sqrt(i * i + j * j)
+            if r > 0.0 and r < 2.0 * hk:
+                total += (i * spacing) ** 2 * kernel_gradient(r, hk, grad_mode) / r
+    return -spacing * spacing * total / lattice_kernel_sum(spacing, hk)

@@ -238,9 +238,15 @@ def _momentum(out, scene):
 def linear_momentum_conservation(backend) -> str:
     """A free patch (no walls, no gravity) with a non-uniform velocity field keeps its
     total momentum: |P(t) - P(0)| <= 1e-9 sum m|v| (pairwise antisymmetric SPH forces
-    conserve it to round-off; a one-sided or unpaired force breaks this by orders of magnitude)."""
+    conserve it to round-off; a one-sided or unpaired force breaks this by orders of magnitude).
+
+    Surface tension is left off: the seed's Laplace-pressure form (eq. 11,
+    ``common.surface_tension``) is a force per surface particle, not a pairwise one,
+    and conserves momentum only as far as the discrete sum of kappa n over a closed
+    surface vanishes (measured on this patch: ~6e-4 of sum m|v|, a property of the
+    method, not of a backend)."""
     name = "linear_momentum_conservation"
-    mods = _scene_modules(backend) - {"gravity"}
+    mods = _scene_modules(backend) - {"gravity", "surface_tension"}
     scene = scenes.patch(mods)
     out = _run(name, backend, scene)
     p, scale = _momentum(out, scene)

@@ -28,6 +28,27 @@ Choices a case cannot see (documented for reviewers):
   comes from the equation of state); with ``free_surface`` on, surface
   particles are detected (centroid offset, as in ``isph-numba``) at every frame
   and reported as ``is_surface``.  Without it no ``is_surface`` is written.
+* **Pressure gradient.**  Thomas-Couchman kernel gradient (no pairing instability
+  under the compressive pressure of WCSPH at h = 2d; with M4 rows pair up and
+  particles creep towards the walls), divided by its second moment on the initial
+  lattice (0.992 at h = 2d: its normalisation is the continuum's).  Without that
+  the pressure force is 0.8 % weak and a resting column's pressure grows 0.8 % too
+  fast with depth (hydrostatic, a/dx = 10: +1.1 % of rho g H at the bottom).
+* **Wall safety net** (``wall_clearance``, 0.25 d by default, as ``isph-numba``):
+  a fluid particle closer than 0.25 d to a wall face is put back there
+  (``walls.keep_off_wall_faces``; its velocity is left alone); the count is the
+  ``wall_guard_moves`` diagnostic.  The Adami wall repels only through pressure, and
+  a thin film or a stretched layer at p <= 0 has none: without the net, on the dam
+  break at a/dx = 20, 130 fluid particles crept below the floor by t = 0.5 s (at
+  0.02-0.06 m/s, mostly in the layer left at the back wall); clipping the wall
+  pressure at 0 (Hughes & Graham 2010) changed nothing (134), and also dropping
+  the fluid's tension in fluid-wall pairs made it worse (130, and a 30 % density
+  error).
+* **Surface tension** (``surface_tension``): the Laplace-pressure force of
+  ``common.surface_tension`` (the same module as ``isph-numba``'s: outermost
+  surface layer, circle fit, a_i = -gamma kappa n / (rho d)), evaluated with the
+  other rates at both stages of every step; the capillary limit
+  0.25 sqrt(rho h^3 / (2 pi gamma)) joins the time-step criteria.
 * **Density.**  Fluid starts at rho0; ``numerics.density_tolerance`` (a
   correction-loop tolerance) is not used.
 """
@@ -42,9 +63,11 @@ from ..common.equation_of_state import TAIT_GAMMA, artificial_sound_speed, free_
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
 from ..common.neighbours import build_neighbour_list, cell_order
+from ..common.pressure_gradient import lattice_gradient_moment
 from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
                          SimulationBlowUp, check_supported)
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE
+from ..common.surface_tension import capillary_dt_limit
 from . import stepper
 
 VERSION = "0.1.0"
@@ -64,7 +87,7 @@ class WCSPHNumba(Backend):
     name = "wcsph-numba"
     version = VERSION
     description = "Weakly compressible SPH: Tait EOS, delta-SPH (Antuono et al. 2010), symplectic adaptive dt, numba"
-    supports = frozenset({"gravity", "viscosity", "free_surface"})
+    supports = frozenset({"gravity", "viscosity", "free_surface", "surface_tension"})
     options = {
         "sound_speed_factor": (10.0, "c0 = factor x the expected largest flow speed (> 1)"),
         "expected_max_speed": (None, "the expected largest flow speed U [m/s] (default: sqrt(2 |g| H) or the "
@@ -74,8 +97,13 @@ class WCSPHNumba(Backend):
                               "'molteni' (Molteni & Colagrossi 2009) or 'off'"),
         "pressure_kernel_gradient": ("thomas-couchman", "kernel gradient of the pressure force: 'm4' or "
                                      "'thomas-couchman' (no pairing instability under compression at h = 2d)"),
+        "lattice_normalised_gradient": (True, "divide the pressure force by the kernel gradient's second moment on "
+                                        "the initial lattice (0.992 for Thomas-Couchman at h = 2d), so that a "
+                                        "hydrostatic gradient is balanced exactly there"),
         "delta": (0.1, "delta-SPH coefficient (>= 0; 0.1 usual)"),
-        "wall_clearance": (0.0, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
+        "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings (> 0)"),
+        "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature (0 = raw fit)"),
+        "wall_clearance": (0.25, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
     }
 
@@ -95,6 +123,7 @@ class WCSPHNumba(Backend):
                                      f"got {opts['pressure_kernel_gradient']!r}")
         for key, lo, strict, optional in (("sound_speed_factor", 1.0, True, False), ("delta", 0.0, False, False),
                                           ("wall_clearance", 0.0, False, False), ("neighbour_skin", 0.0, True, False),
+                                          ("curvature_fit_radius", 0.0, True, False),
                                           ("expected_max_speed", 0.0, True, True), ("sound_speed", 0.0, True, True)):
             v = opts[key]
             if optional and v is None:
@@ -103,6 +132,17 @@ class WCSPHNumba(Backend):
                     or not (v > lo if strict else v >= lo):
                 raise BackendOptionError(f"backend option {key} must be a number {'>' if strict else '>='} {lo:g}, "
                                          f"got {v!r}")
+        for key in ("lattice_normalised_gradient",):
+            if not isinstance(opts[key], bool):
+                raise BackendOptionError(f"backend option {key} must be true or false, got {opts[key]!r}")
+        v = opts["curvature_smoothing"]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise BackendOptionError(f"backend option curvature_smoothing must be a whole number >= 0, got {v!r}")
+        if "surface_tension" in scene.physics:
+            missing = sorted({m.name for m in scene.materials if m.surface_tension is None})
+            if missing:
+                raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
+                                         f"{', '.join(missing)} (materials.toml key surface_tension)")
         opts["sound_speed_m_s"], opts["speed_scale_m_s"] = self._sound_speed(scene, opts)
         return opts
 
@@ -166,16 +206,29 @@ class WCSPHNumba(Backend):
         inv[order] = np.arange(len(order))
         surface_on = "free_surface" in scene.physics
 
+        grad_mode = _GRAD_MODES[opts["pressure_kernel_gradient"]]
+        pressure_scale = 1.0 / lattice_gradient_moment(d, hk, grad_mode) if opts["lattice_normalised_gradient"] else 1.0
+        # surface tension (allocated and computed only when the case asks for it)
+        tension = "surface_tension" in scene.physics
+        n_st = len(pos) if tension else 1
+        gamma = (np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64) if tension
+                 else np.zeros(1))
+        st_work = (np.zeros(n_st, dtype=np.int8), np.zeros((n_st, 2)), np.zeros(n_st),
+                   np.zeros(n_st, dtype=np.int64), np.zeros((n_st, 2)))
+        dt_capillary = (min(capillary_dt_limit(r, g_, hk) for r, g_ in set(zip(rho0.tolist(), gamma.tolist())))
+                        if tension else math.inf)
+
         start, index = build_neighbour_list(pos, kind, 2.0 * hk + skin)
         pos_ref = pos.copy()
         # diagnostics sized for the run at the CFL step with a flow at the expected speed;
         # grown between output intervals when the run takes more steps
-        dt_guess, _ = stepper.stable_dt(hk, c0, 0.0, nu_max, math.hypot(gx, gy), dt_max)
+        dt_guess, _ = stepper.stable_dt(hk, c0, 0.0, nu_max, math.hypot(gx, gy), dt_max, dt_capillary)
         dt_min = 1e-6 * dt_guess
         capacity = int(scene.end_time / dt_guess * 1.5) + 16
         diag = {k: np.zeros(capacity) for k in ("time", "dt", "ke", "vmax", "guard", "err")}
         diag["binding"] = np.zeros(capacity, dtype=np.int8)
-        names = ["x", "y", "u", "v", "p", "rho"] + (["is_surface"] if surface_on else [])
+        names = (["x", "y", "u", "v", "p", "rho"] + (["is_surface"] if surface_on else [])
+                 + (["curvature"] if tension else []))
         frames: dict[str, list] = {k: [] for k in names}
         frame_times: list[float] = []
         offset = np.zeros(len(pos))
@@ -193,6 +246,8 @@ class WCSPHNumba(Backend):
                 centroid_offset(pos, kind, start, index, hk, offset)
                 flag_surface(offset, kind, thr, surf)
                 frames["is_surface"].append(surf[inv].astype(np.int8))
+            if tension:        # the curvature of the last rates evaluation (the step's midpoint)
+                frames["curvature"].append(st_work[2][inv].copy())
 
         out_times = [float(x) for x in scene.output_times]
         t = 0.0
@@ -212,7 +267,9 @@ class WCSPHNumba(Backend):
                     pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
                     t, t_out, k, dt_max, dt_min, gx, gy, ramp, hk, skin, c0, nu_max, viscous,
                     _DIFFUSION[opts["density_diffusion"]], float(opts["delta"]),
-                    _GRAD_MODES[opts["pressure_kernel_gradient"]], faces,
+                    grad_mode, pressure_scale, tension, gamma, d, thr,
+                    float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]), *st_work,
+                    dt_capillary, faces,
                     float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d, bounds,
                     diag["time"], diag["dt"], diag["binding"], diag["ke"], diag["vmax"], diag["guard"], diag["err"])
                 rebuilds += nr
@@ -238,6 +295,7 @@ class WCSPHNumba(Backend):
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
             "sound_speed_m_s": c0,
+            "pressure_force_scale": pressure_scale,
             "speed_scale_m_s": opts["speed_scale_m_s"],
             "max_mach_number": float(diag["vmax"][:k].max()) / c0 if k else 0.0,
             "max_density_error": float(diag["err"][:k].max()) if k else 0.0,

@@ -23,10 +23,11 @@ from ..interface import FLUID
 
 
 @njit(cache=True, parallel=True)
-def pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, viscous,
+def pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, pressure_scale, viscous,
                diffusion_coef, grad, use_gradient, acc, drho):
-    """acc (N, 2) = pressure + viscous acceleration and drho (N,) = continuity + diffusion
-    (``diffusion_coef`` = delta h_k c0; 0 = none) of fluid rows; walls at rest."""
+    """acc (N, 2) = ``pressure_scale`` x pressure + viscous acceleration and drho (N,) =
+    continuity + diffusion (``diffusion_coef`` = delta h_k c0; 0 = none) of fluid rows;
+    walls at rest."""
     n = pos.shape[0]
     support = 2.0 * hk
     eta2 = (0.01 * hk) ** 2
@@ -49,7 +50,8 @@ def pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, vi
                     continue
                 fluid_j = kind[j] == FLUID
                 dwdr = dw_m4(r, hk)
-                f = pressure_pair(mass[j], pi, p[j], rho[j], dwdr if grad_mode == 0 else kernel_gradient(r, hk, grad_mode), r)
+                dwp = dwdr if grad_mode == 0 else kernel_gradient(r, hk, grad_mode)
+                f = pressure_pair(mass[j], pi, p[j], rho[j], dwp, r)
                 ax += f * dx
                 ay += f * dy
                 dvx = vel[i, 0] - (vel[j, 0] if fluid_j else 0.0)
@@ -62,6 +64,6 @@ def pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, vi
                 if diffusion_coef > 0.0 and fluid_j:
                     dd += diffusion_pair(mass[j], rho[i], rho[j], dwdr, r, dx, dy,
                                          grad[i, 0] + grad[j, 0], grad[i, 1] + grad[j, 1], use_gradient)
-        acc[i, 0] = ax + vx
-        acc[i, 1] = ay + vy
+        acc[i, 0] = pressure_scale * ax + vx
+        acc[i, 1] = pressure_scale * ay + vy
         drho[i] = dr + diffusion_coef * dd

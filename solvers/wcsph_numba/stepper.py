@@ -38,6 +38,7 @@ from ..common.density_diffusion import renormalised_density_gradient
 from ..common.equation_of_state import TAIT_GAMMA, tait_density, tait_pressure
 from ..common.gravity import gravity_factor
 from ..common.neighbours import refresh_neighbour_list
+from ..common.surface_tension import laplace_acceleration, surface_curvature_field
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
 from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces
 from ..interface import FLUID
@@ -55,7 +56,8 @@ DT_VISCOUS = 1
 DT_FORCE = 2
 DT_MAX = 3
 DT_OUTPUT = 4
-DT_CRITERIA = ("cfl", "viscous", "force", "case_dt", "output_time")
+DT_CAPILLARY = 5
+DT_CRITERIA = ("cfl", "viscous", "force", "case_dt", "output_time", "capillary")
 
 DIFFUSION_OFF = 0
 DIFFUSION_MOLTENI = 1
@@ -64,11 +66,16 @@ DIFFUSION_ANTUONO = 2
 
 @njit(cache=True)
 def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, viscous,
-          diffusion, delta, c0, grad_mode, ones, grad, acc, drho):
+          diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, spacing,
+          st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc):
     """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of fluid rows at the state (pos, vel, rho).
 
     Fills ``p`` (fluid: Tait; walls: extrapolated) and the wall rows of ``rho``
-    (Tait density of the wall pressure).  Returns max |acc| over fluid rows."""
+    (Tait density of the wall pressure).  With ``tension``, adds the Laplace-pressure
+    force of ``common.surface_tension`` on the surface layer: gamma [N/m] per particle,
+    the spacing d, the surface threshold and circle-fit radius [m], smoothing passes, and
+    work arrays (flags, normals, curvature, fit status, acceleration).  Returns max |acc|
+    over fluid rows."""
     n = pos.shape[0]
     tait_pressure(rho, rho0, b, kind, TAIT_GAMMA, p)
     extrapolate_wall_pressure(pos, kind, p, rho, ones, start, index, hk, gx, gy, p)
@@ -76,20 +83,27 @@ def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, v
     use_gradient = diffusion == DIFFUSION_ANTUONO
     if use_gradient:
         renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad)
-    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, viscous,
+    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, pressure_scale, viscous,
                delta * hk * c0 if diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
+    if tension:
+        surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
+                                st_flags, st_normal, kappa, fit_status)
+        laplace_acceleration(kind, st_flags, st_normal, kappa, gamma, rho, spacing, st_acc)
     amax = 0.0
     for i in range(n):
         if kind[i] == FLUID:
             acc[i, 0] += gx
             acc[i, 1] += gy
+            if tension:
+                acc[i, 0] += st_acc[i, 0]
+                acc[i, 1] += st_acc[i, 1]
             amax = max(amax, math.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1]))
     return amax
 
 
 @njit(cache=True)
-def stable_dt(hk, c0, vmax, nu_max, amax, dt_max):
-    """(dt, criterion code): the smallest of the CFL, viscous, force and maximum steps."""
+def stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary):
+    """(dt, criterion code): the smallest of the CFL, viscous, force, capillary and maximum steps."""
     dt = C_CFL * hk / (c0 + vmax)
     code = DT_CFL
     if nu_max > 0.0:
@@ -102,6 +116,9 @@ def stable_dt(hk, c0, vmax, nu_max, amax, dt_max):
         if df < dt:
             dt = df
             code = DT_FORCE
+    if dt_capillary < dt:
+        dt = dt_capillary
+        code = DT_CAPILLARY
     if dt_max < dt:
         dt = dt_max
         code = DT_MAX
@@ -139,7 +156,8 @@ def _correct(pos, vel, rho, acc, drho, vel0, rho0_step, kind, dt):
 @njit(cache=True)
 def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
             t, t_end, step, dt_max, dt_min, gx, gy, gravity_ramp, hk, skin, c0, nu_max, viscous,
-            diffusion, delta, grad_mode, faces, clearance, wall_depth, bounds,
+            diffusion, delta, grad_mode, pressure_scale, tension, gamma, spacing, st_threshold, fit_radius, smoothing,
+            st_flags, st_normal, kappa, fit_status, st_acc, dt_capillary, faces, clearance, wall_depth, bounds,
             d_time, d_dt, d_binding, d_ke, d_vmax, d_guard, d_err):
     """Advance from time ``t`` (step number ``step``) to ``t_end`` exactly.
 
@@ -162,8 +180,9 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
     while t < t_end and k < d_time.shape[0]:
         gf = gravity_factor(t, gravity_ramp)
         amax = rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-                     viscous, diffusion, delta, c0, grad_mode, ones, grad, acc, drho)
-        dt, code = stable_dt(hk, c0, vmax, nu_max, amax, dt_max)
+                     viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, spacing,
+                     st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc)
+        dt, code = stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary)
         remaining = t_end - t
         if dt >= remaining * (1.0 - 1e-9):
             dt = remaining
@@ -182,7 +201,8 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
             break
         gf = gravity_factor(t + 0.5 * dt, gravity_ramp)
         rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-              viscous, diffusion, delta, c0, grad_mode, ones, grad, acc, drho)
+              viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, spacing,
+              st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc)
         # corrector: the full step with the mid-step rates
         _correct(pos, vel, rho, acc, drho, vel0, rho_step, kind, dt)
         guarded = 0

@@ -14,7 +14,10 @@ materials, switched-on physics, numerics, output schedule), refuses the run
 before it starts when ``scene.physics - backend.supports`` is not empty, calls
 ``run`` and turns the :class:`RunOutput` into an ``xarray.Dataset``
 (``sphbench.dataset``).  A backend never writes files, computes metrics or
-knows about case files.
+knows about case files.  ``run`` itself also refuses, before running, a scene
+needing a module it does not declare (:func:`check_supported`) and an unknown
+option (:func:`resolve_options`): it may be called without the harness.
+``sphbench.solvers.conformance`` (``sphbench check NAME``) checks all of this.
 
 Units are SI throughout: metres, seconds, kilograms, pascals, kelvin.
 Everything here is 2D (per unit depth): masses are kg/m, densities kg/m^3.

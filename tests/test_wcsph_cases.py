@@ -43,3 +43,20 @@ def test_dam_break_front_within_the_case_gate(dam_break):
     # the surge stays under the shallow-water (Ritter) front, an upper bound
     ds = res.dataset
     assert np.all(ds["front_Z"].values <= martin_moyce.ritter_front(ds["front_T"].values) + 0.05)
+
+
+def test_slope_with_surface_tension_moves_downslope_and_stays_on_the_plate(tmp_path):
+    # d = 1 mm, 0.1 s: the release front advances, nothing crosses the plate, and the
+    # surface-tension module ran (curvature written, capillary limit among the criteria)
+    case = load_case("slope", ["time.end=0.1", "time.output_interval=0.025", "metrics.fit_window=[0.05,0.1]"])
+    run = case.runs({"resolution": 10, "theta_deg": 19.5, "paper_dt": 0})[0]
+    res = run_one(run, "wcsph-numba", out_dir=tmp_path, progress=False)
+    assert res.status == "ok", res.message
+    ds = res.dataset
+    fluid = ds["kind"].values == 0
+    assert ds["y"].values[:, fluid].min() > 0.0
+    assert res.metrics["wall_crossings"] == 0
+    front = ds["x"].values[:, fluid].max(axis=1)
+    assert np.all(np.diff(front) > 0) and front[-1] > front[0] + 0.005
+    assert "curvature" in ds and np.abs(ds["curvature"].values[-1, fluid]).max() > 0
+    assert np.isfinite(float(ds.attrs["info_dt_binding_share_capillary"]))

@@ -78,3 +78,25 @@ def keep_off_wall_faces(pos, kind, faces, clearance, depth):
                 pos[i, 1] += (clearance - dist) * ny
                 moved += 1
     return moved
+
+
+@njit(cache=True)
+def stop_velocity_into_walls(pos_before, pos, vel, kind):
+    """After :func:`keep_off_wall_faces` (``pos_before``: the positions before it): a
+    particle it moved loses the part of its velocity pointing back into the wall (along
+    minus its displacement), so that a backend that integrates velocities (not one that
+    takes them from displacements) does not keep driving it into the wall, and its
+    continuity density does not grow against a wall it cannot reach."""
+    for i in range(pos.shape[0]):
+        if kind[i] == WALL:
+            continue
+        dx = pos[i, 0] - pos_before[i, 0]
+        dy = pos[i, 1] - pos_before[i, 1]
+        s = math.sqrt(dx * dx + dy * dy)
+        if s > 0.0:
+            nx = dx / s
+            ny = dy / s
+            vn = vel[i, 0] * nx + vel[i, 1] * ny
+            if vn < 0.0:
+                vel[i, 0] -= vn * nx
+                vel[i, 1] -= vn * ny

@@ -36,7 +36,10 @@ Choices a case cannot see (documented for reviewers):
   fast with depth (hydrostatic, a/dx = 10: +1.1 % of rho g H at the bottom).
 * **Wall safety net** (``wall_clearance``, 0.25 d by default, as ``isph-numba``):
   a fluid particle closer than 0.25 d to a wall face is put back there
-  (``walls.keep_off_wall_faces``; its velocity is left alone); the count is the
+  (``walls.keep_off_wall_faces``) and loses the velocity component back into the wall
+  (``walls.stop_velocity_into_walls``: with the velocity left alone, a particle held
+  off the floor kept "approaching" it, its continuity density grew without bound and
+  the dam break at a/dx = 40 blew up at 0.31 s); the count is the
   ``wall_guard_moves`` diagnostic.  The Adami wall repels only through pressure, and
   a thin film or a stretched layer at p <= 0 has none: without the net, on the dam
   break at a/dx = 20, 130 fluid particles crept below the floor by t = 0.5 s (at

@@ -40,7 +40,7 @@ from ..common.gravity import gravity_factor
 from ..common.neighbours import refresh_neighbour_list
 from ..common.surface_tension import laplace_acceleration, surface_curvature_field
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
-from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces
+from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces, stop_velocity_into_walls
 from ..interface import FLUID
 from .pair_rates import pair_rates
 
@@ -166,6 +166,7 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
     Returns (status, t, step, start, index, n_rebuilds)."""
     n = pos.shape[0]
     pos0 = np.empty_like(pos)
+    pos_guard = np.empty_like(pos)
     vel0 = np.empty_like(vel)
     rho_step = np.empty(n)
     acc = np.zeros_like(vel)
@@ -207,7 +208,10 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
         _correct(pos, vel, rho, acc, drho, vel0, rho_step, kind, dt)
         guarded = 0
         if clearance > 0.0 and faces.shape[0] > 0:
+            pos_guard[:, :] = pos
             guarded = keep_off_wall_faces(pos, kind, faces, clearance, wall_depth)
+            if guarded > 0:
+                stop_velocity_into_walls(pos_guard, pos, vel, kind)
         status, rebuilt, start, index = refresh_neighbour_list(pos, kind, pos_ref, start, index, support, skin, bounds)
         n_rebuilds += rebuilt
         t = t_end if code == DT_OUTPUT and dt == remaining else t + dt

@@ -49,7 +49,7 @@ Choices a case cannot see (documented for reviewers):
   error).
 * **Surface tension** (``surface_tension``): the Laplace-pressure force of
   ``common.surface_tension`` (the same module as ``isph-numba``'s: outermost
-  surface layer, circle fit, a_i = -gamma kappa n / (rho d)), evaluated with the
+  surface layer, circle fit, a_i = -gamma kappa l_i n / m_i), evaluated with the
   other rates at both stages of every step; the capillary limit
   0.25 sqrt(rho h^3 / (2 pi gamma)) joins the time-step criteria.
 * **Density.**  Fluid starts at rho0; ``numerics.density_tolerance`` (a
@@ -105,6 +105,8 @@ class WCSPHNumba(Backend):
                                         "hydrostatic gradient is balanced exactly there"),
         "delta": (0.1, "delta-SPH coefficient (>= 0; 0.1 usual)"),
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings (> 0)"),
+        "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free liquid "
+                                "bodies only: a closed surface has none)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature (0 = raw fit)"),
         "wall_clearance": (0.25, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
@@ -141,6 +143,14 @@ class WCSPHNumba(Backend):
         v = opts["curvature_smoothing"]
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise BackendOptionError(f"backend option curvature_smoothing must be a whole number >= 0, got {v!r}")
+        if opts["capillary_net_force"] not in ("keep", "remove"):
+            raise BackendOptionError(f"backend option capillary_net_force must be one of keep, remove; "
+                                     f"got {opts['capillary_net_force']!r}")
+        if "surface_tension" in scene.physics and opts["capillary_net_force"] == "remove" \
+                and np.any(scene.kind != FLUID):
+            raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
+                                     "bodies (a closed surface); this scene has walls, where the net capillary "
+                                     "force is the contact-line force: use 'keep'")
         if "surface_tension" in scene.physics:
             missing = sorted({m.name for m in scene.materials if m.surface_tension is None})
             if missing:
@@ -217,7 +227,8 @@ class WCSPHNumba(Backend):
         gamma = (np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64) if tension
                  else np.zeros(1))
         st_work = (np.zeros(n_st, dtype=np.int8), np.zeros((n_st, 2)), np.zeros(n_st),
-                   np.zeros(n_st, dtype=np.int64), np.zeros((n_st, 2)))
+                   np.zeros(n_st, dtype=np.int64), np.zeros(n_st), np.zeros((n_st, 2)))
+        balance = tension and opts["capillary_net_force"] == "remove"
         dt_capillary = (min(capillary_dt_limit(r, g_, hk) for r, g_ in set(zip(rho0.tolist(), gamma.tolist())))
                         if tension else math.inf)
 
@@ -270,7 +281,7 @@ class WCSPHNumba(Backend):
                     pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
                     t, t_out, k, dt_max, dt_min, gx, gy, ramp, hk, skin, c0, nu_max, viscous,
                     _DIFFUSION[opts["density_diffusion"]], float(opts["delta"]),
-                    grad_mode, pressure_scale, tension, gamma, d, thr,
+                    grad_mode, pressure_scale, tension, gamma, balance, thr,
                     float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]), *st_work,
                     dt_capillary, faces,
                     float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d, bounds,

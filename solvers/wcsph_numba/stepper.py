@@ -38,7 +38,7 @@ from ..common.density_diffusion import renormalised_density_gradient
 from ..common.equation_of_state import TAIT_GAMMA, tait_density, tait_pressure
 from ..common.gravity import gravity_factor
 from ..common.neighbours import refresh_neighbour_list
-from ..common.surface_tension import laplace_acceleration, surface_curvature_field
+from ..common.surface_tension import laplace_acceleration, remove_net_force, surface_curvature_field
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
 from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces, stop_velocity_into_walls
 from ..interface import FLUID
@@ -66,15 +66,15 @@ DIFFUSION_ANTUONO = 2
 
 @njit(cache=True)
 def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, viscous,
-          diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, spacing,
-          st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc):
+          diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, balance,
+          st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_length, st_acc):
     """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of fluid rows at the state (pos, vel, rho).
 
     Fills ``p`` (fluid: Tait; walls: extrapolated) and the wall rows of ``rho``
     (Tait density of the wall pressure).  With ``tension``, adds the Laplace-pressure
     force of ``common.surface_tension`` on the surface layer: gamma [N/m] per particle,
-    the spacing d, the surface threshold and circle-fit radius [m], smoothing passes, and
-    work arrays (flags, normals, curvature, fit status, acceleration).  Returns max |acc|
+    whether to remove the fit's net force (``balance``), the surface threshold and circle-fit radius [m], smoothing passes, and
+    work arrays (flags, normals, curvature, fit status, surface length, acceleration).  Returns max |acc|
     over fluid rows."""
     n = pos.shape[0]
     tait_pressure(rho, rho0, b, kind, TAIT_GAMMA, p)
@@ -87,8 +87,10 @@ def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, v
                delta * hk * c0 if diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
     if tension:
         surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
-                                st_flags, st_normal, kappa, fit_status)
-        laplace_acceleration(kind, st_flags, st_normal, kappa, gamma, rho, spacing, st_acc)
+                                st_flags, st_normal, kappa, fit_status, st_length)
+        laplace_acceleration(kind, st_flags, st_normal, kappa, st_length, gamma, mass, st_acc)
+        if balance:
+            remove_net_force(kind, st_flags, mass, st_acc)
     amax = 0.0
     for i in range(n):
         if kind[i] == FLUID:
@@ -156,8 +158,8 @@ def _correct(pos, vel, rho, acc, drho, vel0, rho0_step, kind, dt):
 @njit(cache=True)
 def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
             t, t_end, step, dt_max, dt_min, gx, gy, gravity_ramp, hk, skin, c0, nu_max, viscous,
-            diffusion, delta, grad_mode, pressure_scale, tension, gamma, spacing, st_threshold, fit_radius, smoothing,
-            st_flags, st_normal, kappa, fit_status, st_acc, dt_capillary, faces, clearance, wall_depth, bounds,
+            diffusion, delta, grad_mode, pressure_scale, tension, gamma, balance, st_threshold, fit_radius, smoothing,
+            st_flags, st_normal, kappa, fit_status, st_length, st_acc, dt_capillary, faces, clearance, wall_depth, bounds,
             d_time, d_dt, d_binding, d_ke, d_vmax, d_guard, d_err):
     """Advance from time ``t`` (step number ``step``) to ``t_end`` exactly.
 
@@ -181,8 +183,8 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
     while t < t_end and k < d_time.shape[0]:
         gf = gravity_factor(t, gravity_ramp)
         amax = rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-                     viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, spacing,
-                     st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc)
+                     viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, balance,
+                     st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_length, st_acc)
         dt, code = stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary)
         remaining = t_end - t
         if dt >= remaining * (1.0 - 1e-9):
@@ -202,8 +204,8 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
             break
         gf = gravity_factor(t + 0.5 * dt, gravity_ramp)
         rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-              viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, spacing,
-              st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_acc)
+              viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, balance,
+              st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_length, st_acc)
         # corrector: the full step with the mid-step rates
         _correct(pos, vel, rho, acc, drho, vel0, rho_step, kind, dt)
         guarded = 0

@@ -23,6 +23,13 @@ def test_builtin_backend_conforms(backend, check):
     check(backend)
 
 
+def test_wcsph_with_surface_tension_conforms():
+    from sphbench.solvers.wcsph_numba.backend import WCSPHNumbaSurfaceTension
+    report = check_backend(WCSPHNumbaSurfaceTension(), checks=["declared_modules_are_used", "mirror_symmetry"])
+    assert report.passed, str(report)
+    assert "surface_tension" in report.results[0].message
+
+
 # ------------------------------------------------------------------ broken backends
 
 class DropsMass(WCSPHNumba):

@@ -1,6 +1,8 @@
 """wcsph-numba through the whole harness on the real case files, coarse enough for the
 default test run: the hydrostatic tank within the case's gates, the dam-break front
-against Martin & Moyce (the case's gate bound), and the slope with surface tension."""
+against Martin & Moyce (the case's gate bound), and the slope with surface tension
+(through the unregistered subclass that declares it)."""
+import dataclasses
 import os
 
 import numpy as np
@@ -8,7 +10,11 @@ import pytest
 
 from sphbench.cases import load_case
 from sphbench.reference_data import martin_moyce
+from sphbench.dataset import to_dataset
+from sphbench.metrics.common import wall_crossings
 from sphbench.runner import run_one
+from sphbench.scene_builder import build_scene
+from sphbench.solvers.wcsph_numba.backend import WCSPHNumba, WCSPHNumbaSurfaceTension
 
 
 @pytest.fixture(scope="module")
@@ -64,18 +70,19 @@ def test_dam_break_front_within_the_case_gate_at_20(tmp_path):
     assert not failed, failed
 
 
-def test_slope_with_surface_tension_moves_downslope_and_stays_on_the_plate(tmp_path):
+def test_slope_with_surface_tension_moves_downslope_and_stays_on_the_plate():
     # d = 1 mm, 0.1 s: the release front advances, nothing crosses the plate, and the
     # surface-tension module ran (curvature written, capillary limit among the criteria)
     case = load_case("slope", ["time.end=0.1", "time.output_interval=0.025", "metrics.fit_window=[0.05,0.1]"])
     run = case.runs({"resolution": 10, "theta_deg": 19.5, "paper_dt": 0})[0]
-    res = run_one(run, "wcsph-numba", out_dir=tmp_path, progress=False)
-    assert res.status == "ok", res.message
-    ds = res.dataset
+    assert "surface_tension" not in WCSPHNumba.supports       # declared only by the (unregistered) subclass
+    scene = build_scene(run, {})
+    out = WCSPHNumbaSurfaceTension().run(scene)
+    ds = to_dataset(scene, out, {"walls": [dataclasses.asdict(w) for w in scene.walls]})
     fluid = ds["kind"].values == 0
     assert ds["y"].values[:, fluid].min() > 0.0
-    assert res.metrics["wall_crossings"] == 0
+    assert wall_crossings(ds) == 0
     front = ds["x"].values[:, fluid].max(axis=1)
     assert np.all(np.diff(front) > 0) and front[-1] > front[0] + 0.005
     assert "curvature" in ds and np.abs(ds["curvature"].values[-1, fluid]).max() > 0
-    assert np.isfinite(float(ds.attrs["info_dt_binding_share_capillary"]))
+    assert np.isfinite(out.info["dt_binding_share_capillary"])

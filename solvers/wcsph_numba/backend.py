@@ -47,7 +47,14 @@ Choices a case cannot see (documented for reviewers):
   pressure at 0 (Hughes & Graham 2010) changed nothing (134), and also dropping
   the fluid's tension in fluid-wall pairs made it worse (130, and a 30 % density
   error).
-* **Surface tension** (``surface_tension``): the Laplace-pressure force of
+* **Surface tension** is implemented but **not declared** by ``wcsph-numba``:
+  it is not validated on the drop cases (a drop at rest has no gravity and no
+  motion, so no speed scale for c0, and main's default capillary force for
+  isph-numba is now the kernel-gradient form, which this backend does not have),
+  and a declared module is run by the benchmark matrix on every case that needs
+  it.  :class:`WCSPHNumbaSurfaceTension` (not registered) declares it; it passes
+  the conformance kit and the slope test (tests/test_wcsph_cases.py).  It is the
+  Laplace-pressure force of
   ``common.surface_tension`` (the same module as ``isph-numba``'s: outermost
   surface layer, circle fit, a_i = -gamma kappa l_i n / m_i), evaluated with the
   other rates at both stages of every step; the capillary limit
@@ -90,7 +97,7 @@ class WCSPHNumba(Backend):
     name = "wcsph-numba"
     version = VERSION
     description = "Weakly compressible SPH: Tait EOS, delta-SPH (Antuono et al. 2010), symplectic adaptive dt, numba"
-    supports = frozenset({"gravity", "viscosity", "free_surface", "surface_tension"})
+    supports = frozenset({"gravity", "viscosity", "free_surface"})
     options = {
         "sound_speed_factor": (10.0, "c0 = factor x the expected largest flow speed (> 1)"),
         "expected_max_speed": (None, "the expected largest flow speed U [m/s] (default: sqrt(2 |g| H) or the "
@@ -340,3 +347,10 @@ class WCSPHNumba(Backend):
                 "wall_guard_moves": diag["guard"][:k].copy(),
             },
         )
+
+
+class WCSPHNumbaSurfaceTension(WCSPHNumba):
+    """wcsph-numba with ``surface_tension`` declared (not registered: see the module notes)."""
+
+    name = "wcsph-numba-surface-tension"
+    supports = WCSPHNumba.supports | {"surface_tension"}

@@ -87,10 +87,11 @@ def case_files(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def local_bench(case_files, tmp_path_factory):
-    """`sphbench bench` of both tiny cases on the embedded LocalCluster, with its report."""
+    """`sphbench bench` of both tiny cases on isph-numba (the machinery, not the backends: every
+installed backend would be crossed otherwise) on the embedded LocalCluster, with its report."""
     root = tmp_path_factory.mktemp("bench")
     t0 = time.perf_counter()
-    code = cli.main(["bench", "--cases", *map(str, case_files), "--runs-dir", str(root / "runs"),
+    code = cli.main(["bench", "--cases", *map(str, case_files), "--backends", "isph-numba", "--runs-dir", str(root / "runs"),
                      "--reports-dir", str(root / "reports")])
     return {"code": code, "runs": root / "runs", "reports": root / "reports", "seconds": time.perf_counter() - t0}
 
@@ -186,7 +187,7 @@ def test_failing_run_is_recorded_and_the_others_finish(local_bench):
 def test_existing_results_are_reused(local_bench, case_files, tmp_path, capsys):
     runs = tmp_path / "runs"
     shutil.copytree(local_bench["runs"], runs)
-    code = cli.main(["bench", "--quick", "--cases", str(case_files[0]), "--runs-dir", str(runs),
+    code = cli.main(["bench", "--quick", "--cases", str(case_files[0]), "--backends", "isph-numba", "--runs-dir", str(runs),
                      "--no-report", "--workers", "1"])
     assert code == 0
     assert "1 runs in" in capsys.readouterr().out
@@ -218,7 +219,8 @@ def test_separate_scheduler_and_worker_give_the_same_metrics(local_bench, case_f
         with Client(address, timeout="30s") as c:
             c.wait_for_workers(1, timeout=90)
         runs = tmp_path / "runs"
-        code = cli.main(["bench", "--cases", str(case_files[0]), "--scheduler", address, "--runs-dir", str(runs),
+        code = cli.main(["bench", "--cases", str(case_files[0]), "--backends", "isph-numba", "--scheduler", address,
+                         "--runs-dir", str(runs),
                          "--no-report", "--force"])
         assert code == 0
         ledger = read_ledger(runs)
@@ -250,7 +252,7 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
     runs = tmp_path / "runs"
     shutil.copytree(local_bench["runs"], runs)
     baselines = tmp_path / "baselines.toml"
-    args = ["--cases", str(case_files[0]), "--runs-dir", str(runs), "--baselines", str(baselines)]
+    args = ["--cases", str(case_files[0]), "--backends", "isph-numba", "--runs-dir", str(runs), "--baselines", str(baselines)]
     assert cli.main(["gate", *args]) == 0                     # no baselines yet: "new", not a failure
     assert "new" in capsys.readouterr().out
     assert cli.main(["gate", "--bless", *args]) == 0
@@ -281,7 +283,8 @@ def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
     # the paper read literally blows up (README); its partial result is the latest of the point
     run = load_case(str(case_files[0]), ["backend.isph-numba.variant=literal"]).runs({"resolution": 8})[0]
     assert run_one(run, "isph-numba", out_dir=tmp_path / "runs", progress=False).status == "blew-up"
-    code = cli.main(["gate", "--quick", "--cases", str(case_files[0]), "--runs-dir", str(tmp_path / "runs"),
+    code = cli.main(["gate", "--quick", "--cases", str(case_files[0]), "--backends", "isph-numba",
+                     "--runs-dir", str(tmp_path / "runs"),
                      "--baselines", str(tmp_path / "b.toml")])
     assert code == cli.EXIT_GATE
     assert "RUN BLEW-UP" in capsys.readouterr().out

@@ -9,10 +9,12 @@
   sphbench bench [--quick|--full] [--cases ...] [--backends ...] [--scheduler tcp://HOST:PORT]
                                the benchmark matrix on dask.distributed, then the report
   sphbench gate [--quick|--full] [--bless]   latest results against gates and baselines
+  sphbench check BACKEND       run the backend conformance kit (one line per check)
 
 Errors in the input (a malformed case, an unknown backend, unsupported
 physics, a bad option) print one line naming the file and key and exit 2; a
-run that blows up keeps its partial result, prints why and exits 3.
+run that blows up keeps its partial result, prints why and exits 3; a gate
+(--gates) or a conformance check that fails exits 4.
 """
 from __future__ import annotations
 
@@ -123,6 +125,23 @@ def cmd_report(args) -> int:
         out = write_case_report(name)
         print(f"{name}: report in {out}")
     return 0
+
+
+def cmd_check(args) -> int:
+    from sphbench.solvers.conformance import CHECKS, check_backend
+
+    unknown = [c for c in args.only if c not in CHECKS]
+    if unknown:
+        print(f"sphbench: error: unknown check(s) {', '.join(unknown)}; checks: {', '.join(CHECKS)}", file=sys.stderr)
+        return EXIT_INPUT
+
+    def show(r):
+        print(f"{r.status:4s} {r.name}: {r.message} ({r.seconds:.1f} s)", flush=True)
+
+    report = check_backend(args.backend, checks=args.only or None, on_result=show)
+    print(f"{report.backend}: " + ("conforms" if report.passed else
+                                   f"FAILS {', '.join(r.name for r in report.failed)}"))
+    return 0 if report.passed else EXIT_GATE
 
 
 def _level(args) -> str:
@@ -243,6 +262,10 @@ def main(argv: list[str] | None = None) -> int:
             b.add_argument("--bless", action="store_true",
                            help="write the latest results of the matrix as the baselines (other points kept)")
             b.set_defaults(func=cmd_gate)
+    ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
+    ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")
+    ck.add_argument("--only", action="append", default=[], metavar="CHECK", help="run only this check (repeatable)")
+    ck.set_defaults(func=cmd_check)
     args = p.parse_args(argv)
     try:
         return args.func(args)

@@ -158,9 +158,14 @@ def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, 
                     if order["violations"] else "needs two angles"))
         path = front_against_huppert(sel, out / f"slope_front_L_{label.replace(' ', '_')}.png",
                                      f"slope, d = 0.5 mm, {label}: L(t) against Huppert (1982)")
+        broken = "; ".join(f"{_theta_deg(ds):g} deg: dt = {float(json.loads(ds.attrs['resolved_parameters'])['numerics']['dt']):.3g} s "
+                           f"breaks {ds.attrs.get('info_dt_criteria_broken', '?')} (max CFL number "
+                           f"{float(ds.attrs.get('info_max_cfl_number', float('nan'))):.2f}, "
+                           f"{float(ds.attrs.get('info_mean_correction_iterations', float('nan'))):.1f} correction passes/step)"
+                           for ds, _ in sorted(sel, key=lambda p: _theta_deg(p[0])))
         figs.append((path, f"front L(t) = x_f - tank exit at every angle ({label}), Huppert's x_N dashed; the seed's "
                            f"ordering (L larger at larger theta at every time after 0.2 s) {verdict}. The paper's "
-                           "Fig. 7 points are not available."))
+                           f"Fig. 7 points are not available. Time-step guard: {broken}."))
     mid = [(ds, r) for ds, r in seed if abs(_theta_deg(ds) - 19.5) < 1e-9 and rule(ds) == 0]
     if mid:
         ds = mid[0][0]

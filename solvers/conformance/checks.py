@@ -102,7 +102,9 @@ def undeclared_modules_are_refused(backend) -> str:
     if not missing:
         raise NotApplicable("the backend declares every physics module")
     for m in missing:
-        scene = scenes.collapse((_scene_modules(backend) | {"gravity"}) | {m})
+        # a module a case may only ask for together with another (solidification needs conduction)
+        needs = {"solidification": {"heat_conduction"}}.get(m, set())
+        scene = scenes.collapse((_scene_modules(backend) | {"gravity"}) | {m} | needs)
         try:
             check_supported(backend, scene)
         except UnsupportedPhysics:

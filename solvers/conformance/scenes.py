@@ -75,10 +75,32 @@ def _modules(mods) -> str:
     return "[" + ", ".join(f'"{m}"' for m in sorted(mods)) + "]"
 
 
+THERMAL_MODULES = ("heat_conduction", "solidification")
+
+
+def _thermal(text: str) -> str:
+    """With a thermal module on, the case must give temperatures: the fluid at 20 C,
+    every wall insulated (a scene without a temperature difference)."""
+    if not any(f'"{m}"' in text for m in THERMAL_MODULES):
+        return text
+    out = []
+    section = ""
+    for line in text.splitlines():
+        out.append(line)
+        if line.startswith("[["):
+            section = line
+        if line.startswith("size") and section == "[[geometry.fluid]]":
+            out.append("temperature = 293.15")
+        elif line.startswith("size") and section in ("[[geometry.tank]]", "[[geometry.wall]]"):
+            out.append('thermal = "insulated"')
+    return "\n".join(out) + "\n"
+
+
 def _build(text: str, backend_options: dict | None = None) -> Scene:
     from sphbench.cases import load_case          # the harness; imported late (it imports solvers)
     from sphbench.scene_builder import build_scene
 
+    text = _thermal(text)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "conformance_scene.toml"
         path.write_text(text)

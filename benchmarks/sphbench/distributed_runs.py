@@ -124,7 +124,7 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
     """A ``distributed.Client``: on ``scheduler`` (or ``$SPHBENCH_SCHEDULER``) if given,
     else on an embedded LocalCluster of ``workers`` processes with ``numba_threads`` each.
     Yields (client, description, numba_threads for the tasks or None)."""
-    import dask
+
     from distributed import Client, LocalCluster
 
     address = scheduler or os.environ.get(SCHEDULER_ENV, "")
@@ -136,24 +136,19 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
     w0, t0 = default_layout()
     workers = workers or w0
     numba_threads = numba_threads or max(t0 if workers == w0 else (os.cpu_count() or 1) // workers, 1)
-    # numba reads NUMBA_NUM_THREADS when it is first imported, which in a spawned worker can be
-    # while the main module is re-imported, before the nanny's `env` is applied: so the variable
-    # goes in "pre-spawn-environ" (set in this process while the workers are spawned, then restored)
-    saved = os.environ.get("NUMBA_NUM_THREADS")
-    spawn_env = dict(dask.config.get("distributed.nanny.pre-spawn-environ"), NUMBA_NUM_THREADS=str(numba_threads))
-    try:
-        with tempfile.TemporaryDirectory(prefix="sphbench-dask-") as scratch, \
-                dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
-            with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                              worker_dashboard_address=None, local_directory=scratch,
-                              silence_logs=40) as cluster, Client(cluster) as client:
-                yield client, (f"embedded LocalCluster: {workers} worker process(es) x 1 task, "
-                               f"NUMBA_NUM_THREADS={numba_threads}"), numba_threads
-    finally:
-        if saved is None:
-            os.environ.pop("NUMBA_NUM_THREADS", None)
-        else:
-            os.environ["NUMBA_NUM_THREADS"] = saved
+    # The workers get NUMBA_NUM_THREADS through the nanny's `env` and every task also calls
+    # numba.set_num_threads (run_point): numba may already be imported in a spawned worker before
+    # `env` is applied, and then only set_num_threads limits it.  "pre-spawn-environ" would set the
+    # variable in time, but distributed writes it into *this* process's os.environ and leaves it
+    # there; numba re-reads its configuration at every compilation and then refuses to run with a
+    # thread count other than its pool's ("Cannot set NUMBA_NUM_THREADS to a different value once
+    # the threads have been launched": 28 tests failed that way on a clean clone).
+    with tempfile.TemporaryDirectory(prefix="sphbench-dask-") as scratch:
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                          worker_dashboard_address=None, local_directory=scratch, silence_logs=40,
+                          env={"NUMBA_NUM_THREADS": str(numba_threads)}) as cluster, Client(cluster) as client:
+            yield client, (f"embedded LocalCluster: {workers} worker process(es) x 1 task, "
+                           f"{numba_threads} numba thread(s) each"), numba_threads
 
 
 # ---------------------------------------------------------------- the matrix

@@ -420,19 +420,21 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, star
 
 @njit(cache=True)
 def remove_net_force(kind, flags, mass, acc):
-    """Subtract the net capillary force, shared equally among the surface particles.
+    """Subtract the net capillary force, shared equally among the fluid particles
+    that carry one (the surface layer with ``layer``; every particle with a
+    truncated kernel near the surface with ``kernel-gradient``).
 
     For a free liquid body (a surface that closes on itself, no wall) the exact
     capillary force has no resultant (the integral of kappa n ds over a closed curve
     vanishes); the fit's particle-scale noise leaves one, which pushes the body off
     (an elliptical water drop at R0 = 10 d: its centre drifted 0.4 R0 in 0.3 s).
     Where a surface meets a wall the resultant is the contact-line force and is not
-    zero: the backend refuses this on scenes with walls."""
+    zero: the backend refuses this on scenes with walls.  ``flags`` is not used."""
     fx = 0.0
     fy = 0.0
     count = 0
     for i in range(kind.shape[0]):
-        if kind[i] == FLUID and flags[i] == 1:
+        if kind[i] == FLUID and (acc[i, 0] != 0.0 or acc[i, 1] != 0.0):
             fx += mass[i] * acc[i, 0]
             fy += mass[i] * acc[i, 1]
             count += 1
@@ -441,7 +443,7 @@ def remove_net_force(kind, flags, mass, acc):
     fx /= count
     fy /= count
     for i in range(kind.shape[0]):
-        if kind[i] == FLUID and flags[i] == 1:
+        if kind[i] == FLUID and (acc[i, 0] != 0.0 or acc[i, 1] != 0.0):
             acc[i, 0] -= fx / mass[i]
             acc[i, 1] -= fy / mass[i]
 

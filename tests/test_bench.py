@@ -364,3 +364,53 @@ def test_report_opens_in_headless_chromium_with_every_image_and_link(local_bench
     assert len(hrefs) >= 5
     missing = [h for h in hrefs if not (rep / h).resolve().is_file()]
     assert not missing, missing
+
+
+_COMPILING_WORKER = '''
+import json, os, sys
+import numba                      # imported by the main module, like the sphbench CLI: a spawned
+from sphbench.distributed_runs import cluster_client, limit_numba_threads   # worker re-imports it
+
+
+def task():
+    import numpy as np
+    from numba import njit, prange
+
+    limit_numba_threads(1)        # what every matrix task does first
+
+    @njit(parallel=True)
+    def total(a):                 # launches the thread pool
+        s = 0.0
+        for i in prange(a.shape[0]):
+            s += a[i]
+        return s
+
+    @njit
+    def successor(x):             # a compilation after the launch re-reads numba's configuration
+        return x + 1
+
+    return [total(np.ones(8)), successor(1), numba.get_num_threads()]
+
+
+if __name__ == "__main__":
+    before = os.environ.get("NUMBA_NUM_THREADS")
+    with cluster_client(workers=1, numba_threads=1) as (client, _, _):
+        out = client.submit(task, pure=False).result()
+    print(json.dumps({"task": out, "env_before": before, "env_after": os.environ.get("NUMBA_NUM_THREADS")}))
+'''
+
+
+def test_a_worker_compiles_after_its_thread_pool_is_launched(tmp_path):
+    """On a fresh numba cache every matrix run compiles in its worker; a worker whose numba
+    held another thread count than its environment said failed at the first compilation
+    (make benchmarks on a clean clone: 16 of 16 runs failed).  The parent's environment is
+    left as it was."""
+    script = tmp_path / "compiling_worker.py"
+    script.write_text(_COMPILING_WORKER)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    proc = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["task"] == [8.0, 2, 1]
+    assert out["env_before"] is None and out["env_after"] is None

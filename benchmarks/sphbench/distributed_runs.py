@@ -8,7 +8,7 @@
 * No oversubscription: numba's worker threads spin while they wait, so two
   processes with two threads each on two cores slow each other down several
   times.  The local cluster therefore gives every worker process
-  ``NUMBA_NUM_THREADS = cores / workers`` (set before numba is imported) and
+  ``NUMBA_NUM_THREADS = cores / workers`` (set when it is spawned) and
   one task at a time.  The default layout, one worker per core with one numba
   thread each, was measured against one worker with every core's threads (see
   the README, "The benchmark matrix").
@@ -84,9 +84,7 @@ def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
     and the result file's bytes (``netcdf``) and its path under a runs folder (``relpath``)."""
     try:
         if numba_threads:
-            import numba
-
-            numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
+            limit_numba_threads(numba_threads)
         from .runner import run_one
 
         try:
@@ -108,6 +106,40 @@ def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
         if not isinstance(exc, (BackendError, CaseError)):   # those say what is wrong; others need the place
             out["traceback"] = "".join(traceback.format_exception(exc)[-3:]).strip().replace("\n", " | ")
         return out
+
+
+def limit_numba_threads(n: int) -> None:
+    """Use at most ``n`` numba threads in this process, and keep numba able to compile.
+
+    numba reads NUMBA_NUM_THREADS when it is imported and again, through
+    ``reload_config``, at every compilation; if the variable then differs from the
+    count its thread pool was launched with, the compilation fails ("Cannot set
+    NUMBA_NUM_THREADS to a different value once the threads have been launched").
+    A worker that imported numba before its nanny's ``env`` was applied (a spawned
+    worker re-imports the parent's main module: the sphbench CLI imports numba) holds
+    the default count while the variable says ``n``: on a fresh numba cache every
+    run then failed in its first compilation.  So the variable is set back to the
+    count numba holds, and the use is limited with ``set_num_threads``."""
+    import numba
+
+    held = numba.config.NUMBA_NUM_THREADS
+    os.environ["NUMBA_NUM_THREADS"] = str(held)
+    numba.set_num_threads(max(1, min(n, held)))
+
+
+@contextlib.contextmanager
+def _environ(**values: str):
+    """Set environment variables for the block only (what spawned processes inherit)."""
+    saved = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 # ---------------------------------------------------------------- the cluster
@@ -136,17 +168,19 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
     w0, t0 = default_layout()
     workers = workers or w0
     numba_threads = numba_threads or max(t0 if workers == w0 else (os.cpu_count() or 1) // workers, 1)
-    # The workers get NUMBA_NUM_THREADS through the nanny's `env` and every task also calls
-    # numba.set_num_threads (run_point): numba may already be imported in a spawned worker before
-    # `env` is applied, and then only set_num_threads limits it.  "pre-spawn-environ" would set the
-    # variable in time, but distributed writes it into *this* process's os.environ and leaves it
-    # there; numba re-reads its configuration at every compilation and then refuses to run with a
-    # thread count other than its pool's ("Cannot set NUMBA_NUM_THREADS to a different value once
-    # the threads have been launched": 28 tests failed that way on a clean clone).
+    # NUMBA_NUM_THREADS must be in a worker's environment before it imports numba, i.e. when
+    # it is spawned (a spawned worker re-imports the parent's main module, and the sphbench CLI
+    # imports numba).  The nanny's `env` is applied too late for that, and "pre-spawn-environ"
+    # is written into *this* process's os.environ and left there (numba in this process then
+    # refuses to compile: 28 tests failed that way on a clean clone).  So the variable is set
+    # here only while the workers are spawned, and every task still aligns it with numba's own
+    # count (limit_numba_threads), which covers a worker the nanny restarts later.
     with tempfile.TemporaryDirectory(prefix="sphbench-dask-") as scratch:
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                          worker_dashboard_address=None, local_directory=scratch, silence_logs=40,
-                          env={"NUMBA_NUM_THREADS": str(numba_threads)}) as cluster, Client(cluster) as client:
+        with _environ(NUMBA_NUM_THREADS=str(numba_threads)):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   worker_dashboard_address=None, local_directory=scratch, silence_logs=40,
+                                   env={"NUMBA_NUM_THREADS": str(numba_threads)})
+        with cluster, Client(cluster) as client:
             yield client, (f"embedded LocalCluster: {workers} worker process(es) x 1 task, "
                            f"{numba_threads} numba thread(s) each"), numba_threads
 

@@ -344,6 +344,8 @@ def test_parameters_may_refer_to_later_ones(tmp_path):
     ("degrees(pi)", 180.0),
     ("sin(0) + cos(0) + exp(0) + log(1)", 2.0),
     ("min(a, 2) + max(1, a, 5)", 7.0),
+    ("ceil(a + 0.5) + floor(a - 0.5)", 6.0),
+    ("2 * a\n        + 1", 7.0),            # a TOML multi-line string
     ("pi", math.pi),
     ("7", 7.0),
 ])

@@ -13,7 +13,7 @@ import operator
 FUNCTIONS = {
     "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "tan": math.tan,
     "radians": math.radians, "degrees": math.degrees, "exp": math.exp, "log": math.log,
-    "min": min, "max": max, "abs": abs,
+    "min": min, "max": max, "abs": abs, "ceil": math.ceil, "floor": math.floor,
 }
 CONSTANTS = {"pi": math.pi}
 _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -28,7 +28,7 @@ class ExpressionError(ValueError):
 def evaluate(text: str, names: dict[str, float]) -> float:
     """The value of ``text`` with ``names`` bound; :class:`ExpressionError` if not allowed."""
     try:
-        tree = ast.parse(text, mode="eval")
+        tree = ast.parse(" ".join(text.split()), mode="eval")     # a TOML multi-line string is one expression
     except SyntaxError as exc:
         raise ExpressionError(f"cannot parse expression {text!r}") from exc
 

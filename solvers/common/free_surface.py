@@ -15,29 +15,36 @@ from ..interface import FLUID
 from .kernels import w_m4
 
 
+@njit(cache=True)
+def centroid_shift(pos, start, index, i, hk):
+    """(sum_b W_ib (r_b - r_i), sum_b W_ib) over particle i's neighbourhood (itself,
+    fluid and wall neighbours): the kernel centroid relative to r_i is the first
+    divided by the second [m], and eq. (10)'s offset is its length."""
+    support = 2.0 * hk
+    sw = w_m4(0.0, hk)
+    sx = 0.0
+    sy = 0.0
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if r < support:
+            w = w_m4(r, hk)
+            sw += w
+            sx += w * dx
+            sy += w * dy
+    return sx, sy, sw
+
+
 @njit(cache=True, parallel=True)
 def centroid_offset(pos, kind, start, index, hk, out):
     """|r_a - r_g|a| [m] for fluid rows (0 for wall rows)."""
-    n = pos.shape[0]
-    support = 2.0 * hk
-    w0 = w_m4(0.0, hk)
-    for i in prange(n):
+    for i in prange(pos.shape[0]):
         if kind[i] != FLUID:
             out[i] = 0.0
             continue
-        sw = w0
-        sx = 0.0
-        sy = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            dx = pos[j, 0] - pos[i, 0]
-            dy = pos[j, 1] - pos[i, 1]
-            r = math.sqrt(dx * dx + dy * dy)
-            if r < support:
-                w = w_m4(r, hk)
-                sw += w
-                sx += w * dx
-                sy += w * dy
+        sx, sy, sw = centroid_shift(pos, start, index, i, hk)
         out[i] = math.sqrt(sx * sx + sy * sy) / sw
 
 

@@ -62,6 +62,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..interface import FLUID
+from .free_surface import centroid_shift
 from .kernels import dw_m4, dw_m4_tc, w_m4
 from .neighbours import build_neighbour_list
 
@@ -83,26 +84,13 @@ def surface_layer(pos, kind, start, index, hk, threshold, flags, normal):
     normal is the direction away from the kernel centroid."""
     n = pos.shape[0]
     support = 2.0 * hk
-    w0 = w_m4(0.0, hk)
     for i in prange(n):
         normal[i, 0] = 0.0
         normal[i, 1] = 0.0
         flags[i] = 0
         if kind[i] != FLUID:
             continue
-        sw = w0
-        sx = 0.0
-        sy = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            dx = pos[j, 0] - pos[i, 0]
-            dy = pos[j, 1] - pos[i, 1]
-            r = math.sqrt(dx * dx + dy * dy)
-            if r < support:
-                w = w_m4(r, hk)
-                sw += w
-                sx += w * dx
-                sy += w * dy
+        sx, sy, sw = centroid_shift(pos, start, index, i, hk)
         off = math.sqrt(sx * sx + sy * sy)
         if off <= 0.0:
             continue

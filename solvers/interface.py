@@ -24,6 +24,8 @@ Everything here is 2D (per unit depth): masses are kg/m, densities kg/m^3.
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
@@ -205,6 +207,12 @@ class Backend:
 
     def run(self, scene: Scene, progress: ProgressCallback | None = None) -> RunOutput:  # pragma: no cover
         raise NotImplementedError
+
+    def estimated_steps(self, scene: Scene) -> int:
+        """Time steps the run of ``scene`` is expected to take (optional): the benchmark
+        matrix orders and sizes its runs by particles x steps.  The default assumes
+        the case's fixed ``numerics.dt``; a backend with its own time-step rule says better."""
+        return max(int(math.ceil(scene.end_time / float(scene.numerics["dt"]) - 1e-9)), 1)
 
 
 def check_supported(backend, scene: Scene) -> None:

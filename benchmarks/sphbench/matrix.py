@@ -43,10 +43,16 @@ class MatrixPoint:
 
     def particle_steps(self) -> int:
         """Particles x time steps: the run's expected cost (its work, independent of the machine)."""
+        from sphbench.solvers import registry
+
         from .scene_builder import build_scene
 
-        scene = build_scene(self.run)
-        return scene.n_particles * max(int(math.ceil(self.run.time["end"] / self.run.numerics["dt"] - 1e-9)), 1)
+        backend = registry.get(self.backend)
+        scene = build_scene(self.run, dict(self.run.case.backend_options.get(backend.name, {})))
+        steps = getattr(backend, "estimated_steps", None)     # optional for third-party backends
+        if steps is None:
+            return scene.n_particles * max(int(math.ceil(self.run.time["end"] / self.run.numerics["dt"] - 1e-9)), 1)
+        return scene.n_particles * int(steps(scene))
 
 
 @dataclass(frozen=True)

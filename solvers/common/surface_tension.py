@@ -55,6 +55,16 @@ What the seed leaves open, and what is done here:
   d) and carries a higher recovered pressure than the interior, which then sits
   below gamma/R0 (-10 % at R0 = 20 d); ``kernel-gradient`` spreads the force over
   the truncated-kernel layers exactly as the solver's pressure force does.
+  ``surface-energy``: minus the gradient of gamma times the length of the polygon
+  through the outermost layer (:func:`surface_chain`,
+  :func:`surface_energy_acceleration`): each particle is pulled by gamma towards
+  each of its two neighbours along the surface, which is the Laplace pressure of
+  the circle through the three on the arc the particle stands for.  Unlike the
+  fitted forces it is conservative (no net work over a cycle) and pairwise (no
+  resultant, no torque), and it restores ripples shorter than the fit radius,
+  which the fitted curvature does not see: see ``drop_oscillation``.  It is for
+  free liquid bodies only (at a contact line the end edge would pull with gamma
+  and no wall energy).
 """
 import math
 
@@ -404,6 +414,79 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, star
         pl = gamma[i] * sk / sw
         acc[i, 0] = 2.0 * pl / rho[i] * gx
         acc[i, 1] = 2.0 * pl / rho[i] * gy
+
+
+@njit(cache=True, parallel=True)
+def surface_chain(pos, kind, flags, normal, start, index, hk, side):
+    """The surface polygon of the outermost layer: for every layer particle, its nearest
+    layer neighbour ahead along the tangent t = (-n_y, n_x) (``side[i, 0]``) and behind
+    (``side[i, 1]``), within the kernel support; -1 where there is none."""
+    support = 2.0 * hk
+    for i in prange(kind.shape[0]):
+        side[i, 0] = -1
+        side[i, 1] = -1
+        if kind[i] != FLUID or flags[i] == 0:
+            continue
+        tx = -normal[i, 1]
+        ty = normal[i, 0]
+        best_a = support
+        best_b = support
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if j == i or kind[j] != FLUID or flags[j] == 0:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r >= support or r == 0.0:
+                continue
+            if dx * tx + dy * ty > 0.0:
+                if r < best_a:
+                    best_a = r
+                    side[i, 0] = j
+            elif r < best_b:
+                best_b = r
+                side[i, 1] = j
+
+
+@njit(cache=True, parallel=True)
+def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, acc):
+    """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth).
+
+    The polygon's edges join each layer particle to its neighbours of
+    :func:`surface_chain` (an edge is kept when either end names the other, so
+    both ends agree on it); every edge pulls its two ends towards each other with
+    the force gamma.  Summed at a particle of a smooth surface the two pulls are
+    gamma (e_+ + e_-) = gamma kappa ds n_in: the Laplace pressure gamma kappa, with
+    kappa the curvature of the circle through the particle and its two
+    neighbours, on the arc ds it stands for.  Being the gradient of an energy, the
+    force does no net work over a closed path, and being pairwise along the edges
+    it has no resultant and no torque.  At the end of an open chain (a contact
+    line) the end edge pulls with gamma along the interface alone (no wall energy):
+    the backend refuses this force on scenes with walls."""
+    for i in prange(kind.shape[0]):
+        acc[i, 0] = 0.0
+        acc[i, 1] = 0.0
+        if kind[i] != FLUID or flags[i] == 0:
+            continue
+        fx = 0.0
+        fy = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if j == i or kind[j] != FLUID or flags[j] == 0:
+                continue
+            if not (side[i, 0] == j or side[i, 1] == j or side[j, 0] == i or side[j, 1] == i):
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            if r == 0.0:
+                continue
+            g = 0.5 * (gamma[i] + gamma[j])
+            fx += g * dx / r
+            fy += g * dy / r
+        acc[i, 0] = fx / mass[i]
+        acc[i, 1] = fy / mass[i]
 
 
 @njit(cache=True)

@@ -27,7 +27,7 @@ from .variants import VARIANTS, resolve_variant
 VERSION = "0.1.0"
 _SURFACE_MODES = {"rho0": 0, "interior-mean": 1, "summation": 2}
 _GRAD_MODES = {"m4": 0, "thomas-couchman": 1}
-_CAP_MODES = {"layer": 0, "kernel-gradient": 1}
+_CAP_MODES = {"layer": 0, "kernel-gradient": 1, "surface-energy": 2}
 
 _STATUS_TEXT = {
     stepper.STATUS_NONFINITE: "non-finite position or velocity",
@@ -63,9 +63,13 @@ class ISPHNumba(Backend):
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
                                 "only: a closed surface has none)"),
-        "capillary_force": ("kernel-gradient", "surface tension: how p_l acts: 'kernel-gradient' (the opposite of the "
-                            "solver's pressure force of a uniform p_l: the near-surface layers in equilibrium at p_l) "
-                            "or 'layer' (-p_l l n / m on the outermost layer: CSF over one layer)"),
+        "capillary_force": ("auto", "surface tension: how p_l acts: 'auto' (the best measured for the scene: "
+                            "'surface-energy' for a free liquid body, 'kernel-gradient' where there are walls), "
+                            "'kernel-gradient' (the opposite of the "
+                            "solver's pressure force of a uniform p_l: the near-surface layers in equilibrium at p_l), "
+                            "'layer' (-p_l l n / m on the outermost layer: CSF over one layer) or 'surface-energy' "
+                            "(minus the gradient of gamma x the length of the surface polygon: conservative, no "
+                            "resultant; free liquid bodies only)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
         "conduction_form": ("kirchhoff", "heat conduction sum: 'kirchhoff' (default), 'harmonic' (Cleary & Monaghan 1999) "
                             "or 'seed' (seed eq. 3 literally)"),
@@ -88,7 +92,9 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
-        _check_choice(opts, "capillary_force", tuple(_CAP_MODES))
+        _check_choice(opts, "capillary_force", ("auto", *_CAP_MODES))
+        if opts["capillary_force"] == "auto":     # recorded as resolved, so a result says which force acted
+            opts["capillary_force"] = "surface-energy" if np.all(scene.kind == FLUID) else "kernel-gradient"
         _check_choice(opts, "conduction_form", tuple(thermal.FORMS))
         _check_choice(opts, "thermal_wall", tuple(thermal.WALL_MODES))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
@@ -158,6 +164,10 @@ class ISPHNumba(Backend):
                 raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
                                          "bodies (a closed surface); this scene has walls, where the net capillary "
                                          "force is the contact-line force: use 'keep'")
+            if opts["capillary_force"] == "surface-energy" and np.any(kind != FLUID):
+                raise BackendOptionError("backend option capillary_force = 'surface-energy' holds only for free liquid "
+                                         "bodies: where the surface meets a wall its end edge would pull the contact "
+                                         "line with gamma and no wall energy; use 'kernel-gradient' or 'layer'")
             n_st = len(pos)
         else:
             gamma = np.zeros(1)
@@ -168,6 +178,7 @@ class ISPHNumba(Backend):
         fit_status = np.zeros(n_st, dtype=np.int64)
         st_length = np.zeros(n_st)
         st_acc = np.zeros((n_st, 2))
+        st_side = np.full((n_st, 2), -1, dtype=np.int64)
         inv = np.empty_like(order)
         inv[order] = np.arange(len(order))
 
@@ -245,7 +256,8 @@ class ISPHNumba(Backend):
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"], tension, gamma, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]),
-                balance, _CAP_MODES[opts["capillary_force"]], st_flags, st_normal, kappa, fit_status, st_length, st_acc)
+                balance, _CAP_MODES[opts["capillary_force"]], st_flags, st_normal, kappa, fit_status, st_length, st_acc,
+                st_side)
 
         for k_out in out_steps:
             if heat_model is None:

@@ -192,6 +192,19 @@ class WCSPHNumba(Backend):
                     "or sound_speed")
         return artificial_sound_speed(u, opts["sound_speed_factor"]), u
 
+    def estimated_steps(self, scene: Scene) -> int:
+        """The steps of the acoustic and viscous limits at the start (the flow speed adds
+        a little to c0 later; the force and capillary limits are not foreseen)."""
+        opts = self.resolved_options(scene)
+        num = scene.numerics
+        hk = kernel_scale(float(num["h_factor"]) * scene.spacing, str(num["kernel_support"]))
+        dt = min(float(num["dt"]) if "dt" in num else math.inf, stepper.C_CFL * hk / opts["sound_speed_m_s"])
+        if "viscosity" in scene.physics:
+            nu = max(scene.materials[m].kinematic_viscosity for m in set(scene.material.tolist()))
+            if nu > 0:
+                dt = min(dt, stepper.C_VISCOUS * hk * hk / nu)
+        return max(int(math.ceil(scene.end_time / dt - 1e-9)), 1)
+
     def run(self, scene: Scene, progress=None) -> RunOutput:
         check_supported(self, scene)
         opts = self.resolved_options(scene)

@@ -1,13 +1,14 @@
 """Surface tension: the curvature fit on sampled arcs of known radius, the
-surface layer on a lattice disc, and the Laplace acceleration's direction."""
+surface layer on a lattice disc, the Laplace acceleration's direction, and the
+surface-energy force against Young-Laplace and the gradient of the perimeter."""
 import math
 
 import numpy as np
 import pytest
 
 from sphbench.solvers.common.neighbours import build_neighbour_list
-from sphbench.solvers.common.surface_tension import (fit_curvature, laplace_acceleration,
-                                                     surface_curvature, surface_layer)
+from sphbench.solvers.common.surface_tension import (fit_curvature, laplace_acceleration, surface_chain,
+                                                     surface_curvature, surface_energy_acceleration, surface_layer)
 from sphbench.solvers.interface import FLUID
 
 
@@ -103,3 +104,88 @@ def test_disc_surface_layer_is_one_layer_and_curvature_is_near_one_over_R():
     laplace_acceleration(kind, flags, normal, kappa, length, np.full(len(pos), 0.072), mass, acc)
     assert np.all(np.einsum("ij,ij->i", acc[flags == 1], radial) < 0)
     assert np.all(acc[flags == 0] == 0)
+
+
+def _surface_energy(pos, d, gamma=0.072, rho=1000.0):
+    kind = np.full(len(pos), FLUID, np.int8)
+    hk = 2 * d
+    start, index = build_neighbour_list(pos, kind, 2 * hk)
+    flags = np.zeros(len(pos), np.int8)
+    normal = np.zeros_like(pos)
+    surface_layer(pos, kind, start, index, hk, 0.15 * d, flags, normal)
+    side = np.full((len(pos), 2), -1, np.int64)
+    surface_chain(pos, kind, flags, normal, start, index, hk, side)
+    mass = np.full(len(pos), rho * d * d)
+    acc = np.zeros_like(pos)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, acc)
+    return flags, side, mass, acc
+
+
+def test_surface_energy_force_is_the_laplace_pressure_on_a_disc_with_no_resultant_or_torque():
+    d, R, gamma = 1e-3, 20e-3, 0.072
+    pos = _disc(R, d)
+    flags, side, mass, acc = _surface_energy(pos, d, gamma)
+    rim = flags == 1
+    n_rim = int(round(2 * np.pi * R / d))
+    assert rim.sum() == n_rim
+    # the chain is one closed polygon: every rim particle has a neighbour on both sides,
+    # and its neighbour ahead has it behind
+    assert np.all(side[rim] >= 0)
+    ahead = side[rim, 0]
+    assert np.all(side[ahead, 1] == np.flatnonzero(rim))
+    f = acc * mass[:, None]
+    r = np.hypot(pos[:, 0], pos[:, 1])
+    radial = pos / np.maximum(r, 1e-30)[:, None]
+    # Young-Laplace: inward, gamma/R times the arc each particle stands for (2 pi R / n)
+    inward = -np.einsum("ij,ij->i", f[rim], radial[rim])
+    assert inward == pytest.approx(np.full(n_rim, gamma / R * 2 * np.pi * R / n_rim), rel=1e-3)
+    # pairwise along edges: no resultant and no torque (to round-off), nothing off the rim
+    scale = gamma * n_rim
+    assert abs(f[:, 0].sum()) < 1e-12 * scale and abs(f[:, 1].sum()) < 1e-12 * scale
+    assert abs(np.sum(pos[:, 0] * f[:, 1] - pos[:, 1] * f[:, 0])) < 1e-12 * scale * R
+    assert np.all(acc[~rim] == 0)
+
+
+def test_surface_energy_force_is_minus_gamma_times_the_gradient_of_the_perimeter():
+    """An independent check of conservativeness: the force on a rim particle against the
+    central difference of gamma x (the length of the closed polygon through the rim)."""
+    d, R, gamma = 1e-3, 12e-3, 0.05
+    rng = np.random.default_rng(3)
+    pos = _disc(R, d)
+    pos += rng.normal(0.0, 0.03 * d, pos.shape)
+    flags, side, mass, acc = _surface_energy(pos, d, gamma)
+    rim = np.flatnonzero(flags == 1)
+    assert np.all(side[rim] >= 0) and np.all(side[side[rim, 0], 1] == rim)
+    order = [rim[0]]                         # walk the polygon
+    while True:
+        nxt = side[order[-1], 0]
+        if nxt == order[0]:
+            break
+        order.append(nxt)
+    assert sorted(order) == sorted(rim.tolist())
+
+    def perimeter(p):
+        ring = p[order]
+        return np.sum(np.hypot(*(np.roll(ring, -1, axis=0) - ring).T))
+
+    eps = 1e-4 * d
+    for i in rim[::7]:
+        grad = np.zeros(2)
+        for c in range(2):
+            plus, minus = pos.copy(), pos.copy()
+            plus[i, c] += eps
+            minus[i, c] -= eps
+            grad[c] = (perimeter(plus) - perimeter(minus)) / (2 * eps)
+        assert acc[i] * mass[i] == pytest.approx(-gamma * grad, rel=1e-6, abs=1e-9 * gamma)
+
+
+def test_surface_energy_force_is_refused_where_the_surface_meets_a_wall():
+    from sphbench.cases import load_case
+    from sphbench.scene_builder import build_scene
+    from sphbench.solvers import registry
+    from sphbench.solvers.interface import BackendOptionError
+
+    opts = {"capillary_force": "surface-energy"}
+    run = load_case("slope", ["parameters.plate=0.1", "time.end=0.05"]).runs({"theta_deg": 19.5, "paper_dt": 0})[0]
+    with pytest.raises(BackendOptionError, match="capillary_force = 'surface-energy' holds only for free liquid bodies"):
+        registry.get("isph-numba").run(build_scene(run, opts))

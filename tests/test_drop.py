@@ -1,7 +1,8 @@
 """Surface tension on its own: a drop at rest against Young-Laplace (R0 = 20 d,
-0.3 s instead of the case's 0.6 s), with its momentum and symmetry.  (At R0 = 10 d
-the default capillary force gives +6.0 %, outside the 5 % gate; at 20 d +2.9 to
-+4 %: the gate is checked where the method meets it.)"""
+0.3 s instead of the case's 0.6 s), with its momentum and symmetry, and an elliptical
+water drop's mode-2 period against Rayleigh/Lamb (R0 = 10 d).  The default capillary
+force of a free drop is 'surface-energy' (the case's 0.6 s: -1.0 % at R0 = 10 d, +0.2 %
+at 20 d; the fitted 'kernel-gradient' +6.0 % and +2.9 %)."""
 import numpy as np
 import pytest
 
@@ -37,3 +38,18 @@ def test_drop_keeps_its_centre_and_stays_round(coarse_drop):
     assert np.max(np.abs(D)) < 1e-3 * R0 ** 2
     # spurious currents: small against the capillary speed gamma/mu (0.22 m/s for the oil)
     assert float(ds["spurious_capillary_number"]) < 0.1
+
+
+def test_water_drop_oscillates_at_the_rayleigh_lamb_period(tmp_path):
+    """Mode 2 of a 2D drop: omega^2 = 6 gamma / (rho R0^3) (Rayleigh 1879, Lamb 1932), computed
+    here from the water's properties independently of the metric's reference."""
+    run = load_case("drop_oscillation").runs({"resolution": 10})[0]
+    ds = run_one(run, out_dir=tmp_path, progress=False).dataset
+    assert ds.attrs["status"] == "ok"
+    R0 = float(ds["drop_radius_m"])
+    period = 2 * np.pi / np.sqrt(6 * 72.0e-3 / (997.0 * R0 ** 3))
+    assert float(ds["period_ref_s"]) == pytest.approx(period, rel=1e-3)
+    assert abs(float(ds["period_s"]) / period - 1) < 0.10
+    assert float(ds["oscillation_half_periods"]) >= 4
+    # no resultant: the centre stays put without removing any net force
+    assert float(ds["centre_drift_over_R0"]) < 1e-6

@@ -414,3 +414,39 @@ def test_a_worker_compiles_after_its_thread_pool_is_launched(tmp_path):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["task"] == [8.0, 2, 1]
     assert out["env_before"] is None and out["env_after"] is None
+
+
+def test_the_costliest_runs_are_submitted_first_by_the_backends_own_estimate(monkeypatch, tmp_path):
+    """The scheduler hands the first submissions to idle workers at once, whatever their
+    priority, so the matrix must also *submit* the costliest first; the weakly compressible
+    tank at 40 (its own acoustic dt: 1.4e8 particle-steps, 3.5 times what the case's dt
+    implies) used to start 14 minutes into `make benchmarks` and end it 6 minutes late."""
+    import distributed
+
+    from sphbench import distributed_runs
+
+    submitted = []
+
+    class Future:
+        def __init__(self, key):
+            self.key = key
+
+        def result(self):
+            return {"status": "failed", "message": "not run (test)"}
+
+    class Client:
+        def submit(self, fn, run, backend, threads, key, pure, priority):
+            submitted.append((f"{run.run_id} on {backend}", priority))
+            return Future(key)
+
+    monkeypatch.setattr(distributed, "wait", lambda futures, **kw: (set(futures), set()))
+    points, _ = expand(["hydrostatic", "dam_break"], ["isph-numba", "wcsph-numba"], "default")
+    distributed_runs.execute(points, Client(), tmp_path, force=True, stream=open(os.devnull, "w"))
+    assert len(submitted) == 8
+    costs = [c for _, c in submitted]
+    assert costs == sorted(costs, reverse=True)
+    assert submitted[0][0] == "hydrostatic[resolution=40] on wcsph-numba"
+    # the same tank at the case's fixed dt (what isph-numba runs) costs under a third of it
+    wc = dict(submitted)["hydrostatic[resolution=40] on wcsph-numba"]
+    ic = dict(submitted)["hydrostatic[resolution=40] on isph-numba"]
+    assert wc > 3 * ic

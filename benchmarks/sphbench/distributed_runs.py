@@ -236,6 +236,7 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
     outcomes: dict[int, Outcome] = {}
     costs = {}
     futures = {}
+    to_run = []
     for i, p in enumerate(points):
         try:
             costs[i] = p.particle_steps()
@@ -246,8 +247,13 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
         if path.exists() and not force:
             outcomes[i] = _reused(p, path, costs[i])
             continue
+        to_run.append((i, path))
+    # The costliest first, so the longest run does not start last.  Submitted in that order
+    # too: the scheduler hands the first tasks to idle workers as they arrive (up to two per
+    # one-thread worker), before a later, costlier submission's priority is seen.
+    for i, path in sorted(to_run, key=lambda item: -costs[item[0]]):
+        p = points[i]
         key = f"sphbench-{p.label}-{path.stem.rsplit('-', 1)[-1]}-{time.time_ns()}"
-        # the costliest first (higher priority runs earlier): the longest run does not start last
         futures[client.submit(run_point, p.run, p.backend, numba_threads, key=key, pure=False,
                               priority=costs[i])] = i
     total = len(points)

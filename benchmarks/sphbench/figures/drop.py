@@ -18,6 +18,15 @@ from ..metrics import drop as drop_metrics
 from ..metrics.common import fluid
 
 
+def _label(ds, R0: float, d: float) -> str:
+    """The line's resolution, backend and (isph-numba) the capillary force that acted."""
+    force = ds.attrs.get("info_option_capillary_force")
+    extra = f", {force}" if force else ""
+    if ds.attrs.get("status", "ok") != "ok":
+        extra += f", {ds.attrs['status']}"
+    return f"R0/d = {R0 / d:.0f} ({ds.attrs['backend']}{extra})"
+
+
 def drop_pressure(results: list[tuple[xr.Dataset, object]], path: Path) -> Path:
     """Interior pressure / (gamma/R0) against time, one line per resolution."""
     fig, ax = plt.subplots(figsize=(5.8, 3.8))
@@ -30,7 +39,7 @@ def drop_pressure(results: list[tuple[xr.Dataset, object]], path: Path) -> Path:
         x, y, p = f["x"].values, f["y"].values, f["p"].values
         r = np.hypot(x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True))
         pin = np.array([p[k][r[k] < 0.5 * R0].mean() for k in range(p.shape[0])])
-        ax.plot(ds["time"].values, pin / dp, label=f"R0/d = {R0 / d:.0f} ({ds.attrs['backend']})")
+        ax.plot(ds["time"].values, pin / dp, label=_label(ds, R0, d))
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="Young-Laplace gamma/R0")
     ax.axhspan(0.95, 1.05, color="0.85", zorder=0, label="gate +-5 %")
     ax.set_xlabel("t [s]")
@@ -49,7 +58,7 @@ def drop_oscillation(results: list[tuple[xr.Dataset, object]], path: Path) -> Pa
         f = fluid(ds)
         d = float(ds.attrs["spacing_m"])
         R0 = math.sqrt(f.sizes["particle"] * d * d / math.pi)
-        ax.plot(t, D / D[0], label=f"R0/d = {R0 / d:.0f} ({ds.attrs['backend']})")
+        ax.plot(t, D / D[0], label=_label(ds, R0, d))
     if results:
         ds = results[0][0]
         mat = json.loads(ds.attrs["materials"])[0]

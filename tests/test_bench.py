@@ -389,7 +389,7 @@ def task():
     def successor(x):             # a compilation after the launch re-reads numba's configuration
         return x + 1
 
-    return [total(np.ones(8)), successor(1), numba.get_num_threads()]
+    return [total(np.ones(8)), successor(1), numba.get_num_threads(), numba.config.NUMBA_NUM_THREADS]
 
 
 if __name__ == "__main__":
@@ -412,7 +412,9 @@ def test_a_worker_compiles_after_its_thread_pool_is_launched(tmp_path):
                           cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert out["task"] == [8.0, 2, 1]
+    assert out["task"][:3] == [8.0, 2, 1]
+    if (os.cpu_count() or 1) >= 2:      # the pool itself was launched with one thread (set at the spawn)
+        assert out["task"][3] == 1
     assert out["env_before"] is None and out["env_after"] is None
 
 
@@ -441,7 +443,8 @@ def test_the_costliest_runs_are_submitted_first_by_the_backends_own_estimate(mon
 
     monkeypatch.setattr(distributed, "wait", lambda futures, **kw: (set(futures), set()))
     points, _ = expand(["hydrostatic", "dam_break"], ["isph-numba", "wcsph-numba"], "default")
-    distributed_runs.execute(points, Client(), tmp_path, force=True, stream=open(os.devnull, "w"))
+    with open(os.devnull, "w") as quiet:
+        distributed_runs.execute(points, Client(), tmp_path, force=True, stream=quiet)
     assert len(submitted) == 8
     costs = [c for _, c in submitted]
     assert costs == sorted(costs, reverse=True)

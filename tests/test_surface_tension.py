@@ -187,5 +187,21 @@ def test_surface_energy_force_is_refused_where_the_surface_meets_a_wall():
 
     opts = {"capillary_force": "surface-energy"}
     run = load_case("slope", ["parameters.plate=0.1", "time.end=0.05"]).runs({"theta_deg": 19.5, "paper_dt": 0})[0]
+    backend = registry.get("isph-numba")
     with pytest.raises(BackendOptionError, match="capillary_force = 'surface-energy' holds only for free liquid bodies"):
-        registry.get("isph-numba").run(build_scene(run, opts))
+        backend.resolved_options(build_scene(run, opts))      # before anything is run
+    with pytest.raises(BackendOptionError, match="capillary_force = 'surface-energy' holds only for free liquid bodies"):
+        backend.run(build_scene(run, opts))
+
+
+@pytest.mark.parametrize("case, force", [("drop_oscillation", "surface-energy"), ("drop_at_rest", "surface-energy"),
+                                         ("slope", "kernel-gradient"), ("hydrostatic", "auto")])
+def test_auto_capillary_force_is_surface_energy_for_free_bodies_only(case, force):
+    """'auto' resolves, and is recorded resolved, only where surface tension is on."""
+    from sphbench.cases import load_case
+    from sphbench.scene_builder import build_scene
+    from sphbench.solvers import registry
+
+    run = load_case(case).runs()[0]
+    scene = build_scene(run, dict(run.case.backend_options.get("isph-numba", {})))
+    assert registry.get("isph-numba").resolved_options(scene)["capillary_force"] == force

@@ -83,8 +83,7 @@ def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
     """Run one matrix point on this worker; never raises.  Returns the outcome fields
     and the result file's bytes (``netcdf``) and its path under a runs folder (``relpath``)."""
     try:
-        if numba_threads:
-            limit_numba_threads(numba_threads)
+        limit_numba_threads(numba_threads)    # also on an existing cluster (None: no limit)
         from .runner import run_one
 
         try:
@@ -108,8 +107,9 @@ def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
         return out
 
 
-def limit_numba_threads(n: int) -> None:
-    """Use at most ``n`` numba threads in this process, and keep numba able to compile.
+def limit_numba_threads(n: int | None) -> None:
+    """Use at most ``n`` numba threads in this process (``None``: as many as it has), and
+    keep numba able to compile.
 
     numba reads NUMBA_NUM_THREADS when it is imported and again, through
     ``reload_config``, at every compilation; if the variable then differs from the
@@ -124,7 +124,8 @@ def limit_numba_threads(n: int) -> None:
 
     held = numba.config.NUMBA_NUM_THREADS
     os.environ["NUMBA_NUM_THREADS"] = str(held)
-    numba.set_num_threads(max(1, min(n, held)))
+    if n:
+        numba.set_num_threads(max(1, min(n, held)))
 
 
 @contextlib.contextmanager
@@ -174,7 +175,8 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
     # is written into *this* process's os.environ and left there (numba in this process then
     # refuses to compile: 28 tests failed that way on a clean clone).  So the variable is set
     # here only while the workers are spawned, and every task still aligns it with numba's own
-    # count (limit_numba_threads), which covers a worker the nanny restarts later.
+    # count (limit_numba_threads): a worker the nanny restarts later then still compiles and
+    # uses one thread, though its (idle) pool has the machine's count.
     with tempfile.TemporaryDirectory(prefix="sphbench-dask-") as scratch:
         with _environ(NUMBA_NUM_THREADS=str(numba_threads)):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,

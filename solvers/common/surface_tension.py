@@ -451,7 +451,8 @@ def surface_chain(pos, kind, flags, normal, start, index, hk, side):
 
 @njit(cache=True, parallel=True)
 def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, acc):
-    """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth).
+    """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth;
+    where a third particle names i, i has three edges and P is the length of that edge graph).
 
     The polygon's edges join each layer particle to its neighbours of
     :func:`surface_chain` (an edge is kept when either end names the other, so
@@ -460,7 +461,8 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
     gamma (e_+ + e_-) = gamma kappa ds n_in: the Laplace pressure gamma kappa, with
     kappa the curvature of the circle through the particle and its two
     neighbours, on the arc ds it stands for.  Being the gradient of an energy, the
-    force does no net work over a closed path, and being pairwise along the edges
+    force does no net work over a closed path while the edges stay the same (they are
+    found anew every step), and being pairwise along the edges
     it has no resultant and no torque.  At the end of an open chain (a contact
     line) the end edge pulls with gamma along the interface alone (no wall energy):
     the backend refuses this force on scenes with walls."""

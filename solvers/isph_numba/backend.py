@@ -93,8 +93,18 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
         _check_choice(opts, "capillary_force", ("auto", *_CAP_MODES))
-        if opts["capillary_force"] == "auto":     # recorded as resolved, so a result says which force acted
-            opts["capillary_force"] = "surface-energy" if np.all(scene.kind == FLUID) else "kernel-gradient"
+        if "surface_tension" in scene.physics:
+            walls = bool(np.any(scene.kind != FLUID)) or len(scene.walls) > 0
+            if opts["capillary_force"] == "auto":     # recorded as resolved, so a result says which force acted
+                opts["capillary_force"] = "kernel-gradient" if walls else "surface-energy"
+            if walls and opts["capillary_net_force"] == "remove":
+                raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
+                                         "bodies (a closed surface); this scene has walls, where the net capillary "
+                                         "force is the contact-line force: use 'keep'")
+            if walls and opts["capillary_force"] == "surface-energy":
+                raise BackendOptionError("backend option capillary_force = 'surface-energy' holds only for free liquid "
+                                         "bodies: where the surface meets a wall its end edge would pull the contact "
+                                         "line with gamma and no wall energy; use 'kernel-gradient' or 'layer'")
         _check_choice(opts, "conduction_form", tuple(thermal.FORMS))
         _check_choice(opts, "thermal_wall", tuple(thermal.WALL_MODES))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
@@ -160,14 +170,6 @@ class ISPHNumba(Backend):
                 raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
                                          f"{', '.join(missing)} (materials.toml key surface_tension)")
             gamma = np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
-            if opts["capillary_net_force"] == "remove" and np.any(kind != FLUID):
-                raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
-                                         "bodies (a closed surface); this scene has walls, where the net capillary "
-                                         "force is the contact-line force: use 'keep'")
-            if opts["capillary_force"] == "surface-energy" and np.any(kind != FLUID):
-                raise BackendOptionError("backend option capillary_force = 'surface-energy' holds only for free liquid "
-                                         "bodies: where the surface meets a wall its end edge would pull the contact "
-                                         "line with gamma and no wall energy; use 'kernel-gradient' or 'layer'")
             n_st = len(pos)
         else:
             gamma = np.zeros(1)

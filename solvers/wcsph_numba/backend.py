@@ -193,16 +193,18 @@ class WCSPHNumba(Backend):
         return artificial_sound_speed(u, opts["sound_speed_factor"]), u
 
     def estimated_steps(self, scene: Scene) -> int:
-        """The steps of the acoustic and viscous limits at the start (the flow speed adds
-        a little to c0 later; the force and capillary limits are not foreseen)."""
+        """The steps of the starting time-step limits, as ``run`` computes its first guess
+        (the flow speed adds a little to c0 later; accelerations above gravity are not foreseen)."""
         opts = self.resolved_options(scene)
         num = scene.numerics
         hk = kernel_scale(float(num["h_factor"]) * scene.spacing, str(num["kernel_support"]))
-        dt = min(float(num["dt"]) if "dt" in num else math.inf, stepper.C_CFL * hk / opts["sound_speed_m_s"])
-        if "viscosity" in scene.physics:
-            nu = max(scene.materials[m].kinematic_viscosity for m in set(scene.material.tolist()))
-            if nu > 0:
-                dt = min(dt, stepper.C_VISCOUS * hk * hk / nu)
+        fluid = set(scene.material[scene.kind == FLUID].tolist())
+        nu = max((scene.materials[m].kinematic_viscosity for m in fluid), default=0.0) if "viscosity" in scene.physics else 0.0
+        g = math.hypot(*scene.gravity) if "gravity" in scene.physics else 0.0
+        dt_cap = (min(capillary_dt_limit(scene.materials[m].density, scene.materials[m].surface_tension, hk)
+                      for m in fluid) if "surface_tension" in scene.physics else math.inf)
+        dt, _ = stepper.stable_dt(hk, opts["sound_speed_m_s"], 0.0, nu, g,
+                                  float(num["dt"]) if "dt" in num else math.inf, dt_cap)
         return max(int(math.ceil(scene.end_time / dt - 1e-9)), 1)
 
     def run(self, scene: Scene, progress=None) -> RunOutput:

@@ -163,6 +163,7 @@ class ISPHNumba(Backend):
         # surface tension (only allocated and computed when the case asks for it)
         tension = "surface_tension" in scene.physics
         balance = tension and opts["capillary_net_force"] == "remove"
+        cap_mode = _CAP_MODES[opts["capillary_force"]] if tension else 0   # ('auto' is resolved only with tension)
         if tension:
             missing = sorted({scene.materials[m].name for m in set(mat.tolist())
                               if scene.materials[m].surface_tension is None})
@@ -258,7 +259,7 @@ class ISPHNumba(Backend):
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"], tension, gamma, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]),
-                balance, _CAP_MODES[opts["capillary_force"]], st_flags, st_normal, kappa, fit_status, st_length, st_acc,
+                balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
                 st_side)
 
         for k_out in out_steps:

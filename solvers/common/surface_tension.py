@@ -34,11 +34,12 @@ What the seed leaves open, and what is done here:
   to kappa0 likewise.
 * **Isolated surface particles** (fewer than two surface neighbours: a drop of
   one or two particles, a splash): no curvature can be fitted; p_l = 0.
-* **How p_l acts** (backend option ``capillary_force``; the default is
-  ``kernel-gradient``: on the drop at rest, R0 = 10 d and 20 d, the pressure
-  jump was +6.0 % and +2.9 % of gamma/R0 with it (converging; spurious speed
-  5.7e-5 and 4.7e-3 m/s) and +0.5 % and -10.3 % with ``layer`` (diverging;
-  6.3e-3 and 6.2e-3 m/s): see :func:`kernel_gradient_acceleration`).  The pressure in this method is
+* **How p_l acts** (backend option ``capillary_force``; the default ``auto`` is
+  ``surface-energy`` for a free liquid body and ``kernel-gradient`` where there are
+  walls.  On the drop at rest, R0 = 10 d and 20 d, the pressure jump was -1.0 % and
+  +0.2 % of gamma/R0 with ``surface-energy``, +6.0 % and +2.9 % with ``kernel-gradient``
+  (spurious speed 5.7e-5 and 4.7e-3 m/s) and +0.5 % and -10.3 % with ``layer``
+  (diverging; 6.3e-3 and 6.2e-3 m/s): see :func:`kernel_gradient_acceleration`).  The pressure in this method is
   not a field one can set on a particle (the correction's pressure is a
   numerical device, the physical pressure is recovered afterwards), so the
   Laplace pressure enters as the force it exerts.  ``layer``: the jump p_l across the interface acts

@@ -106,7 +106,7 @@ def test_disc_surface_layer_is_one_layer_and_curvature_is_near_one_over_R():
     assert np.all(acc[flags == 0] == 0)
 
 
-def _surface_energy(pos, d, gamma=0.072, rho=1000.0):
+def _surface_energy(pos, d, gamma=0.072, rho=1000.0, free_ends=True):
     kind = np.full(len(pos), FLUID, np.int8)
     hk = 2 * d
     start, index = build_neighbour_list(pos, kind, 2 * hk)
@@ -117,7 +117,7 @@ def _surface_energy(pos, d, gamma=0.072, rho=1000.0):
     surface_chain(pos, kind, flags, normal, start, index, hk, side)
     mass = np.full(len(pos), rho * d * d)
     acc = np.zeros_like(pos)
-    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, acc)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, free_ends, acc)
     return flags, side, mass, acc
 
 
@@ -179,19 +179,60 @@ def test_surface_energy_force_is_minus_gamma_times_the_gradient_of_the_perimeter
         assert acc[i] * mass[i] == pytest.approx(-gamma * grad, rel=1e-6, abs=1e-9 * gamma)
 
 
-def test_surface_energy_force_is_refused_where_the_surface_meets_a_wall():
+@pytest.mark.parametrize("free_ends", [True, False])
+def test_surface_energy_force_on_an_open_arc_free_or_pulled_ends(free_ends):
+    """An open chain (a surface ending on walls, or a gap): interior vertices carry the
+    Laplace pressure of the circle through the arc; with free ends the end particles take
+    no pull and the chain's resultant is the line tension at its two ends, gamma times the
+    end edges' directions into the gas-side continuation; with pulled ends the end edges
+    pull the ends inward with gamma and the resultant vanishes (pairwise)."""
+    R, gamma, n = 10e-3, 0.03, 21
+    d = R * np.pi / 2 / (n - 1)                  # a quarter circle, n points
+    phi = np.linspace(0.0, np.pi / 2, n)
+    pos = np.column_stack([R * np.cos(phi), R * np.sin(phi)])
+    kind = np.full(n, FLUID, np.int8)
+    start, index = build_neighbour_list(pos, kind, 4 * d)
+    flags = np.ones(n, np.int8)
+    side = np.full((n, 2), -1, np.int64)
+    side[:-1, 0] = np.arange(1, n)
+    side[1:, 1] = np.arange(n - 1)
+    mass = np.full(n, 1000.0 * d * d)
+    acc = np.zeros_like(pos)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(n, gamma), mass, free_ends, acc)
+    f = acc * mass[:, None]
+    radial = pos / R
+    inner = slice(1, n - 1)
+    dphi = phi[1] - phi[0]
+    # interior: inward 2 gamma sin(dphi / 2) (-> gamma kappa ds), no tangential part
+    assert -np.einsum("ij,ij->i", f[inner], radial[inner]) == pytest.approx(np.full(n - 2, 2 * gamma * np.sin(dphi / 2)),
+                                                                             rel=1e-12)
+    assert np.abs(f[inner, 0] * radial[inner, 1] - f[inner, 1] * radial[inner, 0]).max() < 1e-12 * gamma
+    e_first = (pos[1] - pos[0]) / np.linalg.norm(pos[1] - pos[0])
+    e_last = (pos[-2] - pos[-1]) / np.linalg.norm(pos[-2] - pos[-1])
+    if free_ends:
+        assert np.all(f[[0, -1]] == 0.0)
+        assert f.sum(axis=0) == pytest.approx(-gamma * (e_first + e_last), rel=1e-12)
+    else:
+        assert f[0] == pytest.approx(gamma * e_first, rel=1e-12)
+        assert f[-1] == pytest.approx(gamma * e_last, rel=1e-12)
+        assert np.abs(f.sum(axis=0)).max() < 1e-12 * gamma
+
+
+def test_pulled_chain_ends_are_refused_where_the_surface_meets_a_wall():
     from sphbench.cases import load_case
     from sphbench.scene_builder import build_scene
     from sphbench.solvers import registry
     from sphbench.solvers.interface import BackendOptionError
 
-    opts = {"capillary_force": "surface-energy"}
+    opts = {"capillary_force": "surface-energy", "capillary_chain_ends": "pull"}
     run = load_case("slope", ["parameters.plate=0.1", "time.end=0.05"]).runs({"theta_deg": 19.5, "paper_dt": 0})[0]
     backend = registry.get("isph-numba")
-    with pytest.raises(BackendOptionError, match="capillary_force = 'surface-energy' holds only for free liquid bodies"):
+    with pytest.raises(BackendOptionError, match="capillary_chain_ends = 'pull' holds only for free liquid bodies"):
         backend.resolved_options(build_scene(run, opts))      # before anything is run
-    with pytest.raises(BackendOptionError, match="capillary_force = 'surface-energy' holds only for free liquid bodies"):
+    with pytest.raises(BackendOptionError, match="capillary_chain_ends = 'pull' holds only for free liquid bodies"):
         backend.run(build_scene(run, opts))
+    # free ends (the default) are accepted there
+    assert backend.resolved_options(build_scene(run, {"capillary_force": "surface-energy"}))["capillary_chain_ends"] == "free"
 
 
 @pytest.mark.parametrize("case, force", [("drop_oscillation", "surface-energy"), ("drop_at_rest", "surface-energy"),

@@ -63,9 +63,14 @@ What the seed leaves open, and what is done here:
   the circle through the three on the arc the particle stands for.  Unlike the
   fitted forces it is conservative (no net work over a cycle) and pairwise (no
   resultant, no torque), and it restores ripples shorter than the fit radius,
-  which the fitted curvature does not see: see ``drop_oscillation``.  It is for
-  free liquid bodies only (at a contact line the end edge would pull with gamma
-  and no wall energy).
+  which the fitted curvature does not see: see ``drop_oscillation``.  Where the
+  polygon is open (it ends on a wall, or the layer has a gap) its end particles
+  take no pull (backend option ``capillary_chain_ends = "free"``): the contact
+  line feels no capillary force and no wall energy, as in the seed; ``"pull"``
+  (the open polygon's energy) is for free liquid bodies only.  On the drops no
+  chain end occurred: both give the same result, bit for bit.  The curvature
+  fit is then needed only for the ``curvature`` output, and runs at output
+  times only.
 """
 import math
 
@@ -451,7 +456,7 @@ def surface_chain(pos, kind, flags, normal, start, index, hk, side):
 
 
 @njit(cache=True, parallel=True)
-def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, acc):
+def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, free_ends, acc):
     """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth;
     where a third particle names i, i has three edges and P is the length of that edge graph).
 
@@ -464,9 +469,20 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
     neighbours, on the arc ds it stands for.  Being the gradient of an energy, the
     force does no net work over a closed path while the edges stay the same (they are
     found anew every step), and being pairwise along the edges
-    it has no resultant and no torque.  At the end of an open chain (a contact
-    line) the end edge pulls with gamma along the interface alone (no wall energy):
-    the backend refuses this force on scenes with walls."""
+    it has no resultant and no torque.
+
+    ``free_ends``: at the end of an open chain (a particle with one edge: where the
+    surface meets a wall, or where the layer has a gap) the end edge alone would pull
+    the end particle along the interface with the whole tension gamma, a force of
+    gamma / m_i (87 m s-2 for the slope's oil at d = 0.5 mm) where the curvature force
+    is gamma kappa d / m_i.  With ``free_ends`` true an end particle takes no pull
+    (its partner keeps its own): the chain's force is then the Laplace pressure of
+    its interior vertices only, and its resultant is gamma (t_1 - t_0), the line
+    tension at the ends, which the wall (or the surface across the gap) takes.  The
+    contact line thus feels no capillary force: the contact angle is free, with no
+    wall energy gamma cos(theta_e) (the seed models none).  With ``free_ends`` false
+    the end edges pull (the energy of the open polygon, conservative, for free
+    liquid bodies: a gap in a drop's rim is pulled shut)."""
     for i in prange(kind.shape[0]):
         acc[i, 0] = 0.0
         acc[i, 1] = 0.0
@@ -474,6 +490,7 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
             continue
         fx = 0.0
         fy = 0.0
+        edges = 0
         for k in range(start[i], start[i + 1]):
             j = index[k]
             if j == i or kind[j] != FLUID or flags[j] == 0:
@@ -488,6 +505,9 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
             g = 0.5 * (gamma[i] + gamma[j])
             fx += g * dx / r
             fy += g * dy / r
+            edges += 1
+        if free_ends and edges < 2:
+            continue
         acc[i, 0] = fx / mass[i]
         acc[i, 1] = fy / mass[i]
 

@@ -16,7 +16,7 @@ import numpy as np
 from ..common.density import shepard_average, summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
-from ..common.surface_tension import capillary_dt_limit
+from ..common.surface_tension import capillary_dt_limit, surface_curvature_field
 from ..common.neighbours import build_neighbour_list, cell_order
 from ..common.walls import extrapolate_wall_pressure
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene,
@@ -70,6 +70,10 @@ class ISPHNumba(Backend):
                             "'layer' (-p_l l n / m on the outermost layer: CSF over one layer) or 'surface-energy' "
                             "(minus the gradient of gamma x the length of the surface polygon: conservative, no "
                             "resultant; free liquid bodies only)"),
+        "capillary_chain_ends": ("free", "surface tension, 'surface-energy' only: at an end of the surface polygon "
+                                 "(a contact line, a gap in the layer) 'free': the end particle takes no pull (the "
+                                 "contact angle is free: no wall energy) or 'pull': the end edge pulls it with gamma "
+                                 "(the open polygon's energy; free liquid bodies only)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
         "conduction_form": ("kirchhoff", "heat conduction sum: 'kirchhoff' (default), 'harmonic' (Cleary & Monaghan 1999) "
                             "or 'seed' (seed eq. 3 literally)"),
@@ -93,6 +97,7 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
         _check_choice(opts, "capillary_force", ("auto", *_CAP_MODES))
+        _check_choice(opts, "capillary_chain_ends", ("free", "pull"))
         if "surface_tension" in scene.physics:
             walls = bool(np.any(scene.kind != FLUID)) or len(scene.walls) > 0
             if opts["capillary_force"] == "auto":     # recorded as resolved, so a result says which force acted
@@ -101,10 +106,10 @@ class ISPHNumba(Backend):
                 raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
                                          "bodies (a closed surface); this scene has walls, where the net capillary "
                                          "force is the contact-line force: use 'keep'")
-            if walls and opts["capillary_force"] == "surface-energy":
-                raise BackendOptionError("backend option capillary_force = 'surface-energy' holds only for free liquid "
-                                         "bodies: where the surface meets a wall its end edge would pull the contact "
-                                         "line with gamma and no wall energy; use 'kernel-gradient' or 'layer'")
+            if walls and opts["capillary_force"] == "surface-energy" and opts["capillary_chain_ends"] == "pull":
+                raise BackendOptionError("backend option capillary_chain_ends = 'pull' holds only for free liquid "
+                                         "bodies: where the surface meets a wall the end edge would pull the contact "
+                                         "line with gamma and no wall energy; use 'free'")
         _check_choice(opts, "conduction_form", tuple(thermal.FORMS))
         _check_choice(opts, "thermal_wall", tuple(thermal.WALL_MODES))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
@@ -182,6 +187,7 @@ class ISPHNumba(Backend):
         st_length = np.zeros(n_st)
         st_acc = np.zeros((n_st, 2))
         st_side = np.full((n_st, 2), -1, dtype=np.int64)
+        fit_radius = float(opts["curvature_fit_radius"]) * d
         inv = np.empty_like(order)
         inv[order] = np.arange(len(order))
 
@@ -234,6 +240,9 @@ class ISPHNumba(Backend):
             if surface_on:
                 frames["is_surface"].append(surf[inv].astype(np.int8))
             if tension:
+                if cap_mode == 2:   # the step loop needs no fit for this force: fit the frame's surface here
+                    surface_curvature_field(pos, kind, start, index, hk, thr, fit_radius, int(opts["curvature_smoothing"]),
+                                            st_flags, st_normal, kappa, fit_status, st_length)
                 frames["curvature"].append(kappa[inv].copy())
             if heat_model is not None:
                 for key, val in heat_model.frame(inv).items():
@@ -258,9 +267,9 @@ class ISPHNumba(Backend):
                 bool(opts["wall_pressure_gravity"]), bool(opts["compression_rate_limit"]),
                 faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
-                diag["guard"], tension, gamma, thr, float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]),
+                diag["guard"], tension, gamma, thr, fit_radius, int(opts["curvature_smoothing"]),
                 balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
-                st_side)
+                st_side, opts["capillary_chain_ends"] == "free")
 
         for k_out in out_steps:
             if heat_model is None:

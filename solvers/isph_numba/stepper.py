@@ -36,7 +36,8 @@ from ..common.neighbours import refresh_neighbour_list
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
 from ..common.viscosity import viscous_acceleration
 from ..common.surface_tension import (kernel_gradient_acceleration, laplace_acceleration, remove_net_force,
-                                     surface_chain, surface_curvature_field, surface_energy_acceleration)
+                                     surface_chain, surface_curvature_field, surface_energy_acceleration,
+                                     surface_layer)
 from ..common.walls import keep_off_wall_faces
 from ..interface import FLUID
 from .density_correction import correct_density, relax_deficit
@@ -84,7 +85,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
             one_sided, surface_mode, use_deficit, surface_threshold, integrator, av_alpha, av_c, viscous,
             grad_mode, wall_gravity, rate_limit, faces, clearance, wall_depth, bounds, d_time, d_dt, d_iter, d_err, d_ke, d_vmax, d_guard,
             tension, gamma, st_threshold, fit_radius, smoothing, balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
-            st_side):
+            st_side, free_ends):
     """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
     the time step is fixed, and output times are whole numbers of steps, because
     eq. (9) divides the correction displacement by dt and a sliver of a step
@@ -116,14 +117,17 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
         # 0. surface tension (when on): Laplace pressure of the surface layer at the
         #    positions at the start of the step, an external force like gravity
         if tension:
-            surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
-                                    st_flags, st_normal, kappa, fit_status, st_length)
+            if cap_mode == 2:    # the layer and its normals only: the fit is not needed for the force
+                surface_layer(pos, kind, start, index, hk, st_threshold, st_flags, st_normal)
+                surface_chain(pos, kind, st_flags, st_normal, start, index, hk, st_side)
+                surface_energy_acceleration(pos, kind, st_flags, st_side, start, index, gamma, mass, free_ends,
+                                            st_acc)
+            else:
+                surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
+                                        st_flags, st_normal, kappa, fit_status, st_length)
             if cap_mode == 0:
                 laplace_acceleration(kind, st_flags, st_normal, kappa, st_length, gamma, mass, st_acc)
-            elif cap_mode == 2:
-                surface_chain(pos, kind, st_flags, st_normal, start, index, hk, st_side)
-                surface_energy_acceleration(pos, kind, st_flags, st_side, start, index, gamma, mass, st_acc)
-            else:
+            elif cap_mode == 1:
                 kernel_gradient_acceleration(pos, kind, st_flags, kappa, gamma, mass, rho, start, index, hk,
                                              grad_mode, st_acc)
             if balance:

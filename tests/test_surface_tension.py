@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from sphbench.solvers.common.neighbours import build_neighbour_list
-from sphbench.solvers.common.surface_tension import (fit_curvature, laplace_acceleration, surface_chain,
+from sphbench.solvers.common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, fit_curvature, laplace_acceleration, surface_chain,
                                                      surface_curvature, surface_energy_acceleration, surface_layer)
-from sphbench.solvers.interface import FLUID
+from sphbench.solvers.interface import FLUID, WALL
 
 
 def _arc(radius, d, n_points, convex=True, offset=0):
@@ -106,7 +106,7 @@ def test_disc_surface_layer_is_one_layer_and_curvature_is_near_one_over_R():
     assert np.all(acc[flags == 0] == 0)
 
 
-def _surface_energy(pos, d, gamma=0.072, rho=1000.0, free_ends=True):
+def _surface_energy(pos, d, gamma=0.072, rho=1000.0, ends=END_NEUTRAL):
     kind = np.full(len(pos), FLUID, np.int8)
     hk = 2 * d
     start, index = build_neighbour_list(pos, kind, 2 * hk)
@@ -117,7 +117,7 @@ def _surface_energy(pos, d, gamma=0.072, rho=1000.0, free_ends=True):
     surface_chain(pos, kind, flags, normal, start, index, hk, side)
     mass = np.full(len(pos), rho * d * d)
     acc = np.zeros_like(pos)
-    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, free_ends, acc)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, 2 * d, ends, acc)
     return flags, side, mass, acc
 
 
@@ -179,43 +179,72 @@ def test_surface_energy_force_is_minus_gamma_times_the_gradient_of_the_perimeter
         assert acc[i] * mass[i] == pytest.approx(-gamma * grad, rel=1e-6, abs=1e-9 * gamma)
 
 
-@pytest.mark.parametrize("free_ends", [True, False])
-def test_surface_energy_force_on_an_open_arc_free_or_pulled_ends(free_ends):
-    """An open chain (a surface ending on walls, or a gap): interior vertices carry the
-    Laplace pressure of the circle through the arc; with free ends the end particles take
-    no pull and the chain's resultant is the line tension at its two ends, gamma times the
-    end edges' directions into the gas-side continuation; with pulled ends the end edges
-    pull the ends inward with gamma and the resultant vanishes (pairwise)."""
-    R, gamma, n = 10e-3, 0.03, 21
-    d = R * np.pi / 2 / (n - 1)                  # a quarter circle, n points
-    phi = np.linspace(0.0, np.pi / 2, n)
+def _arc_chain(R, n, span, gamma, wall_below=False):
+    """n points on an arc of radius R from angle 0 to ``span``, chained in order (an open
+    polygon); optionally a row of wall particles just below the first point."""
+    d = R * span / (n - 1)
+    phi = np.linspace(0.0, span, n)
     pos = np.column_stack([R * np.cos(phi), R * np.sin(phi)])
     kind = np.full(n, FLUID, np.int8)
+    if wall_below:
+        wx = R + d * np.arange(-3, 4)
+        pos = np.concatenate([pos, np.column_stack([wx, np.full(len(wx), -d)])])
+        kind = np.concatenate([kind, np.full(len(wx), WALL, np.int8)])
+    m = len(pos)
     start, index = build_neighbour_list(pos, kind, 4 * d)
-    flags = np.ones(n, np.int8)
-    side = np.full((n, 2), -1, np.int64)
-    side[:-1, 0] = np.arange(1, n)
-    side[1:, 1] = np.arange(n - 1)
-    mass = np.full(n, 1000.0 * d * d)
+    flags = (kind == FLUID).astype(np.int8)
+    side = np.full((m, 2), -1, np.int64)
+    side[:n - 1, 0] = np.arange(1, n)
+    side[1:n, 1] = np.arange(n - 1)
+    mass = np.full(m, 1000.0 * d * d)
+    return pos, kind, flags, side, start, index, np.full(m, gamma), mass, d
+
+
+@pytest.mark.parametrize("ends", [END_FREE, END_PULL, END_NEUTRAL])
+def test_surface_energy_force_on_an_open_arc_at_its_ends(ends):
+    """An open chain with no wall (a gap in the layer at both ends): interior vertices carry
+    the Laplace pressure of the circle through the arc.  With free ends (and 'neutral',
+    which pulls only ends next to a wall) the end particles take no pull and the chain's
+    resultant is the line tension at its two ends; with pulled ends the end edges pull the
+    ends inward with gamma and the resultant vanishes (pairwise)."""
+    R, gamma, n = 10e-3, 0.03, 21
+    pos, kind, flags, side, start, index, g, mass, d = _arc_chain(R, n, np.pi / 2, gamma)
     acc = np.zeros_like(pos)
-    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(n, gamma), mass, free_ends, acc)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, ends, acc)
     f = acc * mass[:, None]
     radial = pos / R
     inner = slice(1, n - 1)
-    dphi = phi[1] - phi[0]
+    dphi = np.pi / 2 / (n - 1)
     # interior: inward 2 gamma sin(dphi / 2) (-> gamma kappa ds), no tangential part
     assert -np.einsum("ij,ij->i", f[inner], radial[inner]) == pytest.approx(np.full(n - 2, 2 * gamma * np.sin(dphi / 2)),
                                                                              rel=1e-12)
     assert np.abs(f[inner, 0] * radial[inner, 1] - f[inner, 1] * radial[inner, 0]).max() < 1e-12 * gamma
     e_first = (pos[1] - pos[0]) / np.linalg.norm(pos[1] - pos[0])
     e_last = (pos[-2] - pos[-1]) / np.linalg.norm(pos[-2] - pos[-1])
-    if free_ends:
-        assert np.all(f[[0, -1]] == 0.0)
-        assert f.sum(axis=0) == pytest.approx(-gamma * (e_first + e_last), rel=1e-12)
-    else:
+    if ends == END_PULL:
         assert f[0] == pytest.approx(gamma * e_first, rel=1e-12)
         assert f[-1] == pytest.approx(gamma * e_last, rel=1e-12)
         assert np.abs(f.sum(axis=0)).max() < 1e-12 * gamma
+    else:
+        assert np.all(f[[0, -1]] == 0.0)
+        assert f.sum(axis=0) == pytest.approx(-gamma * (e_first + e_last), rel=1e-12)
+
+
+def test_a_chain_end_on_a_wall_takes_the_pull_along_the_wall_only():
+    """'neutral': the end next to a wall keeps the part of its end edge's pull along the wall
+    (the wall takes the normal part), gamma cos(theta) towards the liquid for a contact angle
+    theta: zero at 90 degrees.  Here the arc meets a horizontal wall at 90 degrees, so the
+    end's pull is gamma sin(dphi/2) along the wall, the pressure's push p_l d/2 it balances."""
+    R, gamma, n = 10e-3, 0.03, 21
+    pos, kind, flags, side, start, index, g, mass, d = _arc_chain(R, n, np.pi / 2, gamma, wall_below=True)
+    acc = np.zeros_like(pos)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, END_NEUTRAL, acc)
+    f = acc * mass[:, None]
+    dphi = np.pi / 2 / (n - 1)
+    assert f[0, 1] == pytest.approx(0.0, abs=1e-12 * gamma)            # the wall takes the normal part
+    assert f[0, 0] == pytest.approx(-gamma * np.sin(dphi / 2), rel=1e-9)   # towards the liquid, along the wall
+    assert np.all(f[n - 1] == 0.0)                                     # the far end (a gap) takes none
+    assert np.all(f[n:] == 0.0)                                        # nothing on the wall particles
 
 
 def test_pulled_chain_ends_are_refused_where_the_surface_meets_a_wall():
@@ -231,8 +260,8 @@ def test_pulled_chain_ends_are_refused_where_the_surface_meets_a_wall():
         backend.resolved_options(build_scene(run, opts))      # before anything is run
     with pytest.raises(BackendOptionError, match="capillary_chain_ends = 'pull' holds only for free liquid bodies"):
         backend.run(build_scene(run, opts))
-    # free ends (the default) are accepted there
-    assert backend.resolved_options(build_scene(run, {"capillary_force": "surface-energy"}))["capillary_chain_ends"] == "free"
+    # the default ends ('neutral': pulled at walls, not at gaps) are accepted there
+    assert backend.resolved_options(build_scene(run, {"capillary_force": "surface-energy"}))["capillary_chain_ends"] == "neutral"
 
 
 @pytest.mark.parametrize("case, force", [("drop_oscillation", "surface-energy"), ("drop_at_rest", "surface-energy"),

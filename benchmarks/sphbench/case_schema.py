@@ -133,7 +133,9 @@ GEOMETRY_ITEMS: dict[str, dict[str, Key]] = {
         "origin": Key(VECTOR2, "lower-left corner [m]", required=True),
         "size": Key(VECTOR2, "width and height [m]", required=True),
         "shape": Key(STRING, "'rectangle' fills the block; 'ellipse' only the ellipse inscribed in it "
-                     "(a circle when width = height)", default="rectangle", choices=("rectangle", "ellipse")),
+                     "(a circle when width = height); 'half-ellipse' the upper half of the ellipse of the block's "
+                     "width and twice its height, standing on the block's bottom edge (a sessile half-drop)",
+                     default="rectangle", choices=("rectangle", "ellipse", "half-ellipse")),
         "temperature": Key(NUMBER, "initial temperature [K] (thermal cases)", minimum=0.0),
     },
     "tank": {

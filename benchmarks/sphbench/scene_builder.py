@@ -3,7 +3,9 @@
 
 * Fluid blocks: particles at the centres of a square lattice of spacing d
   filling the block, (i + 1/2) d from its lower-left corner (``shape =
-  "ellipse"``: only the lattice points inside the inscribed ellipse).
+  "ellipse"``: only the lattice points inside the inscribed ellipse;
+  ``"half-ellipse"``: inside the upper half-ellipse standing on the block's
+  bottom edge).
 * Inclined plates: the scene is built in the plate's frame (the floor is
   y = 0) and gravity is tilted, g (sin a, -cos a), a = ``gravity_angle_deg``.
 * Tanks (open at the top) and wall blocks: the same lattice continued into the
@@ -44,6 +46,19 @@ def _ellipse(origin, size, d):
     cx, cy = origin[0] + a, origin[1] + b
     inside = ((pts[:, 0] - cx) / a) ** 2 + ((pts[:, 1] - cy) / b) ** 2 <= 1.0
     return pts[inside]
+
+
+def _half_ellipse(origin, size, d):
+    """The lattice points of the block inside the upper half of the ellipse of semi-axes
+    (width / 2, height) centred on the middle of the block's bottom edge."""
+    pts = _lattice(origin, size, d)
+    a, b = 0.5 * size[0], size[1]
+    cx, cy = origin[0] + a, origin[1]
+    inside = ((pts[:, 0] - cx) / a) ** 2 + ((pts[:, 1] - cy) / b) ** 2 <= 1.0
+    return pts[inside]
+
+
+_SHAPES = {"rectangle": _lattice, "ellipse": _ellipse, "half-ellipse": _half_ellipse}
 
 
 def _tank(origin, size, d, layers):
@@ -91,7 +106,7 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
         m = materials.get(block["material"], where=f"{file}: [[geometry.fluid]] #{i + 1} material: ")
         if m not in mats:
             mats.append(m)
-        shape = _ellipse if block.get("shape", "rectangle") == "ellipse" else _lattice
+        shape = _SHAPES[block.get("shape", "rectangle")]
         pts = shape(block["origin"], block["size"], d)
         positions.append(pts)
         kinds.append(np.full(len(pts), FLUID, np.int8))

@@ -65,10 +65,11 @@ What the seed leaves open, and what is done here:
   resultant, no torque), and it restores ripples shorter than the fit radius,
   which the fitted curvature does not see: see ``drop_oscillation``.  Where the
   polygon is open (it ends on a wall, or the layer has a gap) its end particles
-  take no pull (backend option ``capillary_chain_ends = "free"``): the contact
-  line feels no capillary force and no wall energy, as in the seed; ``"pull"``
-  (the open polygon's energy) is for free liquid bodies only.  On the drops no
-  chain end occurred: both give the same result, bit for bit.  The curvature
+  are pulled by their end edge where they lie next to a wall (a neutral wall:
+  contact angle 90 degrees) and not where the layer has a gap (backend option
+  ``capillary_chain_ends``, default ``"neutral"``; ``"pull"`` pulls all ends,
+  ``"free"`` none: see :func:`surface_energy_acceleration`).  On the drops no
+  chain end occurred: all three give the same result, bit for bit.  The curvature
   fit is then needed only for the ``curvature`` output, and runs at output
   times only.
 """
@@ -85,6 +86,9 @@ from .neighbours import build_neighbour_list
 FLAT_LIMIT = 1.0e-3        # |kappa| * fit_radius below which the surface counts as flat
 MAX_FIT_POINTS = 64
 GAUSS_NEWTON_ITERATIONS = 30
+END_PULL = 0       # chain ends: every end pulled by its end edge (the open polygon's energy)
+END_FREE = 1       # no end pulled
+END_NEUTRAL = 2    # an end next to a wall pulled (a neutral wall: contact angle 90 degrees), a gap's end not
 
 
 @njit(cache=True, parallel=True)
@@ -456,7 +460,7 @@ def surface_chain(pos, kind, flags, normal, start, index, hk, side):
 
 
 @njit(cache=True, parallel=True)
-def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, free_ends, acc):
+def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, hk, ends, acc):
     """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth;
     where a third particle names i, i has three edges and P is the length of that edge graph).
 
@@ -471,18 +475,33 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
     found anew every step), and being pairwise along the edges
     it has no resultant and no torque.
 
-    ``free_ends``: at the end of an open chain (a particle with one edge: where the
-    surface meets a wall, or where the layer has a gap) the end edge alone would pull
-    the end particle along the interface with the whole tension gamma, a force of
-    gamma / m_i (87 m s-2 for the slope's oil at d = 0.5 mm) where the curvature force
-    is gamma kappa d / m_i.  With ``free_ends`` true an end particle takes no pull
-    (its partner keeps its own): the chain's force is then the Laplace pressure of
-    its interior vertices only, and its resultant is gamma (t_1 - t_0), the line
-    tension at the ends, which the wall (or the surface across the gap) takes.  The
-    contact line thus feels no capillary force: the contact angle is free, with no
-    wall energy gamma cos(theta_e) (the seed models none).  With ``free_ends`` false
-    the end edges pull (the energy of the open polygon, conservative, for free
-    liquid bodies: a gap in a drop's rim is pulled shut)."""
+    ``ends``: what acts on a particle with one edge, the end of an open chain.
+    Its end edge would pull it along the interface with the whole tension gamma
+    (87 m s-2 for the slope's oil at d = 0.5 mm, where the curvature force is
+    gamma kappa d / m_i).
+
+    * Where the chain ends on a wall (a contact line: a wall particle within
+      0.75 h_k) the pull is right for a *neutral* wall (solid-gas and solid-liquid
+      tensions equal, equilibrium contact angle 90 degrees): the wall takes its normal
+      part (so only the part along the wall is applied: the normal part, a force
+      gamma on one particle, would lift it off the wall against the fluid's pressure
+      alone; the wall normal is the kernel-weighted mean direction from those wall
+      particles), and its part along the wall, gamma cos(theta), turns the contact
+      angle theta back to 90 degrees.  The end
+      particle also carries the pressure on its half spacing of interface, p_l d / 2
+      outward, which the pull's tangential part gamma sin(d / 2R) balances at 90
+      degrees.  Without the pull a half-drop on a wall spreads (``sessile_drop``, R0 =
+      10 d, no gravity: contact angle 53.6 degrees over 0.3-0.6 s with ``END_FREE``,
+      88.0 with ``END_NEUTRAL``, 81.9 at 20 d; the fitted ``kernel-gradient`` 73.6
+      and 74.4).
+    * Where the layer has a gap (an end with no wall particle within 0.75 h_k),
+      the pull would draw the end away from the gap and open it further;
+      with no pull the pressure on the end's half spacing pushes it into the gap.
+
+    ``END_NEUTRAL`` (the default) pulls the ends next to a wall and not the others;
+    ``END_PULL`` pulls all (free liquid bodies: a gap in a drop's rim is pulled
+    shut); ``END_FREE`` none.  No wall energy gamma cos(theta_e) for other contact
+    angles is modelled (the seed models none)."""
     for i in prange(kind.shape[0]):
         acc[i, 0] = 0.0
         acc[i, 1] = 0.0
@@ -506,8 +525,32 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
             fx += g * dx / r
             fy += g * dy / r
             edges += 1
-        if free_ends and edges < 2:
-            continue
+        if edges < 2 and ends != END_PULL:
+            if ends == END_FREE:
+                continue
+            # a wall next to the end?  The wall's normal from its particles within
+            # 0.75 h_k (1.5 d at h = 2 d), the kernel-weighted mean of r_i - r_j
+            wx = 0.0
+            wy = 0.0
+            for k in range(start[i], start[i + 1]):
+                j = index[k]
+                if kind[j] != FLUID:
+                    dx = pos[i, 0] - pos[j, 0]
+                    dy = pos[i, 1] - pos[j, 1]
+                    r = math.sqrt(dx * dx + dy * dy)
+                    if 0.0 < r < 0.75 * hk:
+                        w = w_m4(r, hk)
+                        wx += w * dx / r
+                        wy += w * dy / r
+            wn = math.sqrt(wx * wx + wy * wy)
+            if wn == 0.0:
+                continue          # the end of a gap in the layer: no pull
+            wx /= wn
+            wy /= wn
+            # the wall takes the pull's normal part itself; its part along the wall acts
+            fn = fx * wx + fy * wy
+            fx -= fn * wx
+            fy -= fn * wy
         acc[i, 0] = fx / mass[i]
         acc[i, 1] = fy / mass[i]
 

@@ -16,7 +16,8 @@ import numpy as np
 from ..common.density import shepard_average, summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
-from ..common.surface_tension import capillary_dt_limit, surface_curvature_field
+from ..common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, capillary_dt_limit,
+                                     surface_curvature_field)
 from ..common.neighbours import build_neighbour_list, cell_order
 from ..common.walls import extrapolate_wall_pressure
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene,
@@ -28,6 +29,7 @@ VERSION = "0.1.0"
 _SURFACE_MODES = {"rho0": 0, "interior-mean": 1, "summation": 2}
 _GRAD_MODES = {"m4": 0, "thomas-couchman": 1}
 _CAP_MODES = {"layer": 0, "kernel-gradient": 1, "surface-energy": 2}
+_CHAIN_ENDS = {"pull": END_PULL, "free": END_FREE, "neutral": END_NEUTRAL}
 
 _STATUS_TEXT = {
     stepper.STATUS_NONFINITE: "non-finite position or velocity",
@@ -70,10 +72,10 @@ class ISPHNumba(Backend):
                             "'layer' (-p_l l n / m on the outermost layer: CSF over one layer) or 'surface-energy' "
                             "(minus the gradient of gamma x the length of the surface polygon: conservative, no "
                             "resultant; free liquid bodies only)"),
-        "capillary_chain_ends": ("free", "surface tension, 'surface-energy' only: at an end of the surface polygon "
-                                 "(a contact line, a gap in the layer) 'free': the end particle takes no pull (the "
-                                 "contact angle is free: no wall energy) or 'pull': the end edge pulls it with gamma "
-                                 "(the open polygon's energy; free liquid bodies only)"),
+        "capillary_chain_ends": ("neutral", "surface tension, 'surface-energy' only: the ends of the surface polygon: "
+                                 "'neutral' (an end next to a wall is pulled by its end edge: a neutral wall, contact "
+                                 "angle 90 degrees; an end at a gap in the layer is not), 'pull' (every end: free "
+                                 "liquid bodies only) or 'free' (none: the contact line spreads)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
         "conduction_form": ("kirchhoff", "heat conduction sum: 'kirchhoff' (default), 'harmonic' (Cleary & Monaghan 1999) "
                             "or 'seed' (seed eq. 3 literally)"),
@@ -97,7 +99,7 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
         _check_choice(opts, "capillary_force", ("auto", *_CAP_MODES))
-        _check_choice(opts, "capillary_chain_ends", ("free", "pull"))
+        _check_choice(opts, "capillary_chain_ends", tuple(_CHAIN_ENDS))
         if "surface_tension" in scene.physics:
             walls = bool(np.any(scene.kind != FLUID)) or len(scene.walls) > 0
             if opts["capillary_force"] == "auto":     # recorded as resolved, so a result says which force acted
@@ -108,8 +110,8 @@ class ISPHNumba(Backend):
                                          "force is the contact-line force: use 'keep'")
             if walls and opts["capillary_force"] == "surface-energy" and opts["capillary_chain_ends"] == "pull":
                 raise BackendOptionError("backend option capillary_chain_ends = 'pull' holds only for free liquid "
-                                         "bodies: where the surface meets a wall the end edge would pull the contact "
-                                         "line with gamma and no wall energy; use 'free'")
+                                         "bodies: it pulls the ends at gaps in the surface layer too, which opens them; "
+                                         "use 'neutral' (ends at walls pulled, at gaps not) or 'free'")
         _check_choice(opts, "conduction_form", tuple(thermal.FORMS))
         _check_choice(opts, "thermal_wall", tuple(thermal.WALL_MODES))
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
@@ -269,7 +271,7 @@ class ISPHNumba(Backend):
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"], tension, gamma, thr, fit_radius, int(opts["curvature_smoothing"]),
                 balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
-                st_side, opts["capillary_chain_ends"] == "free")
+                st_side, _CHAIN_ENDS[opts["capillary_chain_ends"]])
 
         for k_out in out_steps:
             if heat_model is None:

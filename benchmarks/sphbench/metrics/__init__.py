@@ -12,6 +12,7 @@ REFERENCES = {
     "hydrostatic": "sphbench.metrics.hydrostatic",
     "dam_break": "sphbench.metrics.dam_break",
     "drop": "sphbench.metrics.drop",
+    "sessile": "sphbench.metrics.sessile",
     "slope": "sphbench.metrics.slope",
     "stefan": "sphbench.metrics.stefan",
     "freezing": "sphbench.metrics.freezing",

@@ -264,14 +264,13 @@ def test_pulled_chain_ends_are_refused_where_the_surface_meets_a_wall():
     assert backend.resolved_options(build_scene(run, {"capillary_force": "surface-energy"}))["capillary_chain_ends"] == "neutral"
 
 
-@pytest.mark.parametrize("case, force", [("drop_oscillation", "surface-energy"), ("drop_at_rest", "surface-energy"),
-                                         ("slope", "kernel-gradient"), ("hydrostatic", "auto")])
-def test_auto_capillary_force_is_surface_energy_for_free_bodies_only(case, force):
-    """'auto' resolves, and is recorded resolved, only where surface tension is on."""
+@pytest.mark.parametrize("case", ["drop_oscillation", "drop_at_rest", "slope", "sessile_drop"])
+def test_the_default_capillary_force_is_surface_energy_with_or_without_walls(case):
     from sphbench.cases import load_case
     from sphbench.scene_builder import build_scene
     from sphbench.solvers import registry
 
     run = load_case(case).runs()[0]
     scene = build_scene(run, dict(run.case.backend_options.get("isph-numba", {})))
-    assert registry.get("isph-numba").resolved_options(scene)["capillary_force"] == force
+    opts = registry.get("isph-numba").resolved_options(scene)
+    assert opts["capillary_force"] == "surface-energy" and opts["capillary_chain_ends"] == "neutral"

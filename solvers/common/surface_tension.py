@@ -34,9 +34,11 @@ What the seed leaves open, and what is done here:
   to kappa0 likewise.
 * **Isolated surface particles** (fewer than two surface neighbours: a drop of
   one or two particles, a splash): no curvature can be fitted; p_l = 0.
-* **How p_l acts** (backend option ``capillary_force``; the default ``auto`` is
-  ``surface-energy`` for a free liquid body and ``kernel-gradient`` where there are
-  walls.  On the drop at rest, R0 = 10 d and 20 d, the pressure jump was -1.0 % and
+* **How p_l acts** (backend option ``capillary_force``; the default is
+  ``surface-energy``, with walls too: on a half-drop standing on a wall, R0 = 10 d
+  and 20 d, it keeps the contact angle at 88 and 82 degrees and the pressure at
+  +5.1 % and +0.3 % of gamma/R, where ``kernel-gradient`` let it spread to 74
+  degrees at -27 % and -16 %; ``sessile_drop``.  On the drop at rest, R0 = 10 d and 20 d, the pressure jump was -1.0 % and
   +0.2 % of gamma/R0 with ``surface-energy``, +6.0 % and +2.9 % with ``kernel-gradient``
   (spurious speed 5.7e-5 and 4.7e-3 m/s) and +0.5 % and -10.3 % with ``layer``
   (diverging; 6.3e-3 and 6.2e-3 m/s): see :func:`kernel_gradient_acceleration`).  The pressure in this method is

@@ -65,13 +65,12 @@ class ISPHNumba(Backend):
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
                                 "only: a closed surface has none)"),
-        "capillary_force": ("auto", "surface tension: how p_l acts: 'auto' (the best measured for the scene: "
-                            "'surface-energy' for a free liquid body, 'kernel-gradient' where there are walls), "
-                            "'kernel-gradient' (the opposite of the "
-                            "solver's pressure force of a uniform p_l: the near-surface layers in equilibrium at p_l), "
-                            "'layer' (-p_l l n / m on the outermost layer: CSF over one layer) or 'surface-energy' "
+        "capillary_force": ("surface-energy", "surface tension: how the Laplace pressure acts: 'surface-energy' "
                             "(minus the gradient of gamma x the length of the surface polygon: conservative, no "
-                            "resultant; free liquid bodies only)"),
+                            "resultant; ends at walls see capillary_chain_ends), 'kernel-gradient' (the fitted p_l as "
+                            "the opposite of the solver's pressure force of a uniform p_l: the near-surface layers in "
+                            "equilibrium at p_l) or 'layer' (the fitted p_l as -p_l l n / m on the outermost layer: "
+                            "CSF over one layer)"),
         "capillary_chain_ends": ("neutral", "surface tension, 'surface-energy' only: the ends of the surface polygon: "
                                  "'neutral' (an end next to a wall is pulled by its end edge: a neutral wall, contact "
                                  "angle 90 degrees; an end at a gap in the layer is not), 'pull' (every end: free "
@@ -98,12 +97,10 @@ class ISPHNumba(Backend):
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
-        _check_choice(opts, "capillary_force", ("auto", *_CAP_MODES))
+        _check_choice(opts, "capillary_force", tuple(_CAP_MODES))
         _check_choice(opts, "capillary_chain_ends", tuple(_CHAIN_ENDS))
         if "surface_tension" in scene.physics:
             walls = bool(np.any(scene.kind != FLUID)) or len(scene.walls) > 0
-            if opts["capillary_force"] == "auto":     # recorded as resolved, so a result says which force acted
-                opts["capillary_force"] = "kernel-gradient" if walls else "surface-energy"
             if walls and opts["capillary_net_force"] == "remove":
                 raise BackendOptionError("backend option capillary_net_force = 'remove' holds only for free liquid "
                                          "bodies (a closed surface); this scene has walls, where the net capillary "
@@ -170,7 +167,7 @@ class ISPHNumba(Backend):
         # surface tension (only allocated and computed when the case asks for it)
         tension = "surface_tension" in scene.physics
         balance = tension and opts["capillary_net_force"] == "remove"
-        cap_mode = _CAP_MODES[opts["capillary_force"]] if tension else 0   # ('auto' is resolved only with tension)
+        cap_mode = _CAP_MODES[opts["capillary_force"]] if tension else 0
         if tension:
             missing = sorted({scene.materials[m].name for m in set(mat.tolist())
                               if scene.materials[m].surface_tension is None})

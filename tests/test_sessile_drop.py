@@ -1,0 +1,47 @@
+"""Surface tension where the surface meets a wall: a half-drop on a neutral wall, no
+gravity (benchmarks/cases/sessile_drop.toml, R0 = 10 d, 0.6 s, ~5 s on one core).
+
+Independent references: Young's equation (a neutral wall holds the contact angle at 90
+degrees, so the half-disc is the equilibrium) and Young-Laplace gamma/R for the cap,
+with R computed here from the particles' own extent."""
+import numpy as np
+import pytest
+
+from sphbench.cases import load_case
+from sphbench.runner import run_one
+
+
+@pytest.fixture(scope="module")
+def half_drop(tmp_path_factory):
+    run = load_case("sessile_drop").runs({"resolution": 10})[0]
+    return run_one(run, out_dir=tmp_path_factory.mktemp("runs"), progress=False).dataset
+
+
+def test_half_drop_keeps_its_contact_angle_on_a_neutral_wall(half_drop):
+    """The fitted kernel-gradient force spread it to 74 degrees, free chain ends to 54."""
+    ds = half_drop
+    assert ds.attrs["status"] == "ok"
+    assert ds.attrs["info_option_capillary_force"] == "surface-energy"
+    fluid = ds["kind"].values == 0
+    d = float(ds.attrs["spacing_m"])
+    x, y = ds["x"].values[:, fluid], ds["y"].values[:, fluid]
+    angles = []
+    for k in np.flatnonzero(ds["time"].values >= 0.3):
+        h = y[k][np.abs(x[k] - x[k].mean()) < d].max() + 0.5 * d
+        base = x[k][y[k] < 1.5 * d]
+        a = 0.5 * (base.max() - base.min()) + 0.5 * d
+        R = (a * a + h * h) / (2 * h)
+        angles.append(np.degrees(np.arccos((R - h) / R)))
+    assert abs(np.mean(angles) - 90.0) < 10.0
+    assert float(ds["contact_angle_deg"]) == pytest.approx(np.mean(angles), rel=1e-9)
+    # nothing behind the wall, and the liquid stays on it (no particle lifted off and away)
+    assert float(ds["wall_crossings"]) == 0
+    assert np.all(y[-1] > 0) and y[-1].min() < d
+
+
+def test_half_drop_pressure_is_young_laplace_for_its_cap(half_drop):
+    """Interior pressure against gamma / R of the cap (oil: gamma = 20.9e-3 N/m): +5.1 % at
+    R0 = 10 d, +0.3 % at 20 d (the case's gate, 5 %, is checked at 20 d); the fitted
+    kernel-gradient force gave -27 % and -16 %."""
+    ds = half_drop
+    assert abs(float(ds["pressure_jump_rel_error"])) < 0.10

@@ -307,3 +307,14 @@ def test_erfc_conduction():
     for x in (1e-4, 5e-4, 2e-3):
         lhs, rhs = _heat_residual(T, x, 10.0, alpha)
         assert lhs == pytest.approx(rhs, rel=1e-4)
+
+
+@pytest.mark.parametrize("angle_deg", [30.0, 60.0, 90.0, 120.0, 150.0])
+def test_sessile_cap_geometry_round_trips_a_circular_segment(angle_deg):
+    """A circle of radius R cut by a line: base half-width R sin(theta), height
+    R (1 - cos(theta)) for the contact angle theta; the formulas give R and theta back."""
+    from sphbench.reference_data import sessile_cap
+    R, th = 3.0e-3, math.radians(angle_deg)
+    a, h = R * math.sin(th), R * (1.0 - math.cos(th))
+    assert sessile_cap.cap_radius(a, h) == pytest.approx(R, rel=1e-12)
+    assert sessile_cap.contact_angle_deg(a, h) == pytest.approx(angle_deg, rel=1e-9)

@@ -168,3 +168,21 @@ def test_wall_block_inside_the_fluid_is_refused(tmp_path):
     # the post is a 5 x 5 block of the same lattice: 25 fluid particles sit on it
     assert str(exc.value) == (f"{path}: [geometry]: 25 fluid particles overlap wall particles; "
                               "fluid blocks must lie inside the tank/walls")
+
+
+def test_half_ellipse_block_is_the_upper_half_disc_on_its_bottom_edge():
+    from sphbench.cases import load_case
+    from sphbench.scene_builder import build_scene
+
+    run = load_case("sessile_drop").runs({"resolution": 10})[0]
+    scene = build_scene(run)
+    fluid = scene.position[scene.kind == 0]
+    d, R0 = scene.spacing, 5.0e-3
+    assert np.all(fluid[:, 1] > 0) and fluid[:, 1].min() == pytest.approx(0.5 * d)
+    assert np.all(np.hypot(fluid[:, 0], fluid[:, 1]) <= R0 + 1e-12)
+    # mirror-symmetric about x = 0, and the area of a half-disc to the lattice's accuracy
+    assert np.allclose(np.sort(fluid[:, 0]), np.sort(-fluid[:, 0]))
+    assert len(fluid) * d * d == pytest.approx(0.5 * np.pi * R0 ** 2, rel=0.03)
+    # the wall below it: its top row half a spacing under y = 0
+    walls = scene.position[scene.kind != 0]
+    assert walls[:, 1].max() == pytest.approx(-0.5 * d)

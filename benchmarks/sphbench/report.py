@@ -70,6 +70,8 @@ def summary_rows(results: list[xr.Dataset]) -> list[dict]:
             "particle_steps_per_s": float(ds.attrs.get("info_particle_steps_per_s", np.nan)),
             "mean_correction_iterations": float(ds.attrs.get("info_mean_correction_iterations", np.nan)),
             "binding_dt_criterion": ds.attrs.get("info_binding_dt_criterion", ""),
+            **({"capillary_force": ds.attrs["info_option_capillary_force"]}
+               if "info_option_capillary_force" in ds.attrs else {}),
             "path": ds.attrs.get("path", ""),
             **{k: v for k, v in sweep.items() if k != "resolution"},
         }

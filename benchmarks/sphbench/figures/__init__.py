@@ -19,13 +19,14 @@ add one line below.
 """
 from __future__ import annotations
 
-from . import dam_break, drop, freezing, hydrostatic, slope, stefan
+from . import dam_break, drop, freezing, hydrostatic, sessile, slope, stefan
 
 FIGURES = {
     "hydrostatic": hydrostatic.figures,
     "dam_break": dam_break.figures,
     "slope": slope.figures,
     "drop": drop.figures,
+    "sessile": sessile.figures,
     "stefan": stefan.figures,
     "freezing": freezing.figures,
     "freezing_slope": freezing.figures,

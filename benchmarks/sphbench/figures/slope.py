@@ -26,6 +26,12 @@ def _theta_deg(ds) -> float:
     return float(json.loads(ds.attrs["resolved_parameters"])["physics"].get("gravity_angle_deg", 0.0))
 
 
+def _method(ds) -> list[str]:
+    """The backend and, where it says, the capillary force that acted."""
+    force = ds.attrs.get("info_option_capillary_force")
+    return [ds.attrs["backend"]] + ([force] if force else [])
+
+
 def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, title: str = "") -> Path:
     """L(t) = x_f - x_exit of each (dataset, run), one colour per angle, with
     Huppert's x_N - x_exit dashed (drawn where Huppert's Re < 1 would hold is not
@@ -42,7 +48,7 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
         d_mm = s["d"] * 1e3
         style = "-" if abs(d_mm - 0.5) < 1e-6 else ":"
         ax.plot(t, (xf - s["exit_x"]) * 1e3, style, color=c, lw=1.6,
-                label=f"SPH {th:g} deg, d = {d_mm:g} mm ({ds.attrs['backend']})")
+                label=f"SPH {th:g} deg, d = {d_mm:g} mm ({', '.join(_method(ds))})")
         tt = np.linspace(max(t[1], 1e-3), t[-1], 200)
         xn = huppert.front_position(tt, s["area"], s["nu"], s["theta"], s["g"])
         if style == "-":

@@ -262,8 +262,20 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
     assert cli.main(["gate", *args]) == 0
     out = capsys.readouterr().out
     assert "REGRESSION" not in out and out.count(" ok") >= 4
-    # the same point run again with twice the time step: a newer result, from a worse solver setting
-    worse = load_case(str(case_files[0]), ['numerics.dt="0.25 * spacing / sqrt(g * H)"']).runs({"resolution": 8})[0]
+    # a run with --set is an experiment, not the point: twice the time step as an override
+    # leaves the gate on the blessed result
+    override = load_case(str(case_files[0]), ['numerics.dt="0.25 * spacing / sqrt(g * H)"']).runs({"resolution": 8})[0]
+    assert run_one(override, "isph-numba", out_dir=runs, progress=False).status == "ok"
+    assert cli.main(["gate", *args]) == 0
+    capsys.readouterr()
+    # the same point made worse where the point is defined (its case file: twice the time
+    # step), as a change of the code or the case would: a newer result of the point
+    edited = tmp_path / "edited" / "tiny_tank.toml"
+    edited.parent.mkdir()
+    text = case_files[0].read_text()
+    assert 'dt = "0.125 * spacing / sqrt(g * H)"' in text
+    edited.write_text(text.replace('dt = "0.125 * spacing / sqrt(g * H)"', 'dt = "0.25 * spacing / sqrt(g * H)"'))
+    worse = load_case(str(edited)).runs({"resolution": 8})[0]
     assert run_one(worse, "isph-numba", out_dir=runs, progress=False).status == "ok"
     assert cli.main(["gate", *args]) == cli.EXIT_GATE
     captured = capsys.readouterr()
@@ -281,7 +293,11 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
 
 def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
     # the paper read literally blows up (README); its partial result is the latest of the point
-    run = load_case(str(case_files[0]), ["backend.isph-numba.variant=literal"]).runs({"resolution": 8})[0]
+    # (the variant set in a copy of the case file: a run with --set would not stand for the point)
+    literal = tmp_path / "literal" / "tiny_tank.toml"
+    literal.parent.mkdir()
+    literal.write_text(case_files[0].read_text() + '\n[backend.isph-numba]\nvariant = "literal"\n')
+    run = load_case(str(literal)).runs({"resolution": 8})[0]
     assert run_one(run, "isph-numba", out_dir=tmp_path / "runs", progress=False).status == "blew-up"
     code = cli.main(["gate", "--quick", "--cases", str(case_files[0]), "--backends", "isph-numba",
                      "--runs-dir", str(tmp_path / "runs"),

@@ -4,7 +4,8 @@ A result file is ``RUNS_DIR/CASE/BACKEND/RUN-KEY.nc`` (:mod:`sphbench.runner`);
 the key changes with the code revision, so the same matrix point has one file
 per revision (and per override or option set).  "The latest result" of a
 point is the newest file (by its ``created_utc``, then its modification time) whose ``run_id`` and
-``backend`` attributes are the point's, whatever revision or options made it.
+``backend`` attributes are the point's and that was made with no case override (a run with
+``--set`` is an experiment, not the point), whatever revision made it.
 """
 from __future__ import annotations
 
@@ -52,11 +53,21 @@ def index(runs_dir: Path, case: str) -> list[ResultFile]:
     return out
 
 
+def made_as_the_case_says(r: ResultFile) -> bool:
+    """True when the run had no case override (``--set``, backend options included) of its
+    own, as the benchmark matrix runs a point: only such results stand for a matrix point."""
+    return r.overrides in ("", "[]")
+
+
 def latest(runs_dir: Path, case: str, by_options: bool = False) -> dict[tuple, ResultFile]:
-    """(run_id, backend) -> its newest result file; with ``by_options`` the key also holds
-    the backend options and the case overrides, so runs made otherwise are kept apart."""
+    """(run_id, backend) -> the newest result file made as the case says (no override;
+    whatever revision made it); with ``by_options`` every result counts and the
+    key also holds the backend options and the case overrides, so runs made otherwise are
+    kept apart."""
     newest: dict[tuple, ResultFile] = {}
     for r in index(runs_dir, case):
+        if not by_options and not made_as_the_case_says(r):
+            continue
         key = (r.run_id, r.backend, r.options, r.overrides) if by_options else (r.run_id, r.backend)
         if key not in newest or r.age_key > newest[key].age_key:
             newest[key] = r

@@ -291,6 +291,18 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
                      r"\s+REGRESSION", captured.out), captured.out
 
 
+def test_a_no_op_override_gets_a_result_file_of_its_own(case_files):
+    """A --set run must never overwrite (and so hide) the matrix point's own result file,
+    even where the override changes nothing in the resolved case."""
+    from sphbench.runner import run_key
+    plain = load_case(str(case_files[0])).runs({"resolution": 8})[0]
+    same = load_case(str(case_files[0]), ['numerics.dt="0.125 * spacing / sqrt(g * H)"']).runs({"resolution": 8})[0]
+    assert plain.resolved() == same.resolved()
+    assert run_key(plain, "isph-numba", "1", {}) != run_key(same, "isph-numba", "1", {})
+    assert run_key(plain, "isph-numba", "1", {}) == run_key(load_case(str(case_files[0])).runs({"resolution": 8})[0],
+                                                             "isph-numba", "1", {})
+
+
 def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
     # the paper read literally blows up (README); its partial result is the latest of the point
     # (the variant set in a copy of the case file: a run with --set would not stand for the point)

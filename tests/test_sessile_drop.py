@@ -25,15 +25,20 @@ def test_half_drop_keeps_its_contact_angle_on_a_neutral_wall(half_drop):
     fluid = ds["kind"].values == 0
     d = float(ds.attrs["spacing_m"])
     x, y = ds["x"].values[:, fluid], ds["y"].values[:, fluid]
+    surface = ds["is_surface"].values[:, fluid] == 1
     angles = []
     for k in np.flatnonzero(ds["time"].values >= 0.3):
-        h = y[k][np.abs(x[k] - x[k].mean()) < d].max() + 0.5 * d
-        base = x[k][y[k] < 1.5 * d]
-        a = 0.5 * (base.max() - base.min()) + 0.5 * d
-        R = (a * a + h * h) / (2 * h)
-        angles.append(np.degrees(np.arccos((R - h) / R)))
+        # an algebraic least-squares circle (x^2 + y^2 + D x + E y + F = 0) through the surface
+        # particles off the wall: the contact angle from its centre's height, cos(theta) = -y_c/R
+        # (independent of the metric's height-and-base construction)
+        m = surface[k] & (y[k] > 1.5 * d)
+        A = np.column_stack([x[k][m], y[k][m], np.ones(m.sum())])
+        D, E, F = np.linalg.lstsq(A, -(x[k][m] ** 2 + y[k][m] ** 2), rcond=None)[0]
+        yc, R = -E / 2, np.sqrt(D * D / 4 + E * E / 4 - F)
+        angles.append(np.degrees(np.arccos(np.clip(-yc / R, -1, 1))))
     assert abs(np.mean(angles) - 90.0) < 10.0
-    assert float(ds["contact_angle_deg"]) == pytest.approx(np.mean(angles), rel=1e-9)
+    # the metric's estimate (from the height and base) agrees with the fitted circle's
+    assert abs(float(ds["contact_angle_deg"]) - np.mean(angles)) < 5.0
     # nothing behind the wall, and the liquid stays on it (no particle lifted off and away)
     assert float(ds["wall_crossings"]) == 0
     assert np.all(y[-1] > 0) and y[-1].min() < d

@@ -117,7 +117,7 @@ def _surface_energy(pos, d, gamma=0.072, rho=1000.0, ends=END_NEUTRAL):
     surface_chain(pos, kind, flags, normal, start, index, hk, side)
     mass = np.full(len(pos), rho * d * d)
     acc = np.zeros_like(pos)
-    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, 2 * d, ends, acc)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, np.full(len(pos), gamma), mass, 2 * d, ends, False, acc)
     return flags, side, mass, acc
 
 
@@ -179,17 +179,18 @@ def test_surface_energy_force_is_minus_gamma_times_the_gradient_of_the_perimeter
         assert acc[i] * mass[i] == pytest.approx(-gamma * grad, rel=1e-6, abs=1e-9 * gamma)
 
 
-def _arc_chain(R, n, span, gamma, wall_below=False):
+def _arc_chain(R, n, span, gamma, wall_below=False, wall_shift=0.0):
     """n points on an arc of radius R from angle 0 to ``span``, chained in order (an open
-    polygon); optionally a row of wall particles just below the first point."""
+    polygon); optionally rows of wall particles below the first point (a flat lattice wall,
+    its top row d below, shifted sideways by ``wall_shift`` spacings)."""
     d = R * span / (n - 1)
     phi = np.linspace(0.0, span, n)
     pos = np.column_stack([R * np.cos(phi), R * np.sin(phi)])
     kind = np.full(n, FLUID, np.int8)
     if wall_below:
-        wx = R + d * np.arange(-3, 4)
-        pos = np.concatenate([pos, np.column_stack([wx, np.full(len(wx), -d)])])
-        kind = np.concatenate([kind, np.full(len(wx), WALL, np.int8)])
+        gx, gy = np.meshgrid(R + d * (np.arange(-6, 7) + wall_shift), -d * np.arange(1, 5))
+        pos = np.concatenate([pos, np.column_stack([gx.ravel(), gy.ravel()])])
+        kind = np.concatenate([kind, np.full(gx.size, WALL, np.int8)])
     m = len(pos)
     start, index = build_neighbour_list(pos, kind, 4 * d)
     flags = (kind == FLUID).astype(np.int8)
@@ -210,7 +211,7 @@ def test_surface_energy_force_on_an_open_arc_at_its_ends(ends):
     R, gamma, n = 10e-3, 0.03, 21
     pos, kind, flags, side, start, index, g, mass, d = _arc_chain(R, n, np.pi / 2, gamma)
     acc = np.zeros_like(pos)
-    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, ends, acc)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, ends, False, acc)
     f = acc * mass[:, None]
     radial = pos / R
     inner = slice(1, n - 1)
@@ -238,13 +239,32 @@ def test_a_chain_end_on_a_wall_takes_the_pull_along_the_wall_only():
     R, gamma, n = 10e-3, 0.03, 21
     pos, kind, flags, side, start, index, g, mass, d = _arc_chain(R, n, np.pi / 2, gamma, wall_below=True)
     acc = np.zeros_like(pos)
-    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, END_NEUTRAL, acc)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, END_NEUTRAL, False, acc)
     f = acc * mass[:, None]
     dphi = np.pi / 2 / (n - 1)
     assert f[0, 1] == pytest.approx(0.0, abs=1e-12 * gamma)            # the wall takes the normal part
     assert f[0, 0] == pytest.approx(-gamma * np.sin(dphi / 2), rel=1e-9)   # towards the liquid, along the wall
     assert np.all(f[n - 1] == 0.0)                                     # the far end (a gap) takes none
     assert np.all(f[n:] == 0.0)                                        # nothing on the wall particles
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.2, 0.3, 0.5])
+def test_the_support_wall_normal_does_not_tilt_as_the_end_slides_along_the_wall(shift):
+    """'support' (capillary_wall_normal): minus the kernel gradient summed over the wall
+    particles within the support is normal to a flat lattice wall wherever the end sits
+    along it (the 'near' estimate from the particles within 0.75 h_k tilts by up to ~13
+    degrees between lattice positions), so the pull along the wall stays gamma sin(dphi/2)."""
+    R, gamma, n = 10e-3, 0.03, 21
+    pos, kind, flags, side, start, index, g, mass, d = _arc_chain(R, n, np.pi / 2, gamma, wall_below=True,
+                                                                  wall_shift=shift)
+    acc = np.zeros_like(pos)
+    surface_energy_acceleration(pos, kind, flags, side, start, index, g, mass, 2 * d, END_NEUTRAL, True, acc)
+    f = acc[0] * mass[0]
+    dphi = np.pi / 2 / (n - 1)
+    pull = gamma * np.array([-np.sin(dphi / 2), np.cos(dphi / 2)])     # the end edge's pull
+    assert abs(np.degrees(np.arctan2(f[1], -f[0]))) < 1.0               # along the wall, within a degree
+    # (a tilt of alpha would add gamma cos(dphi/2) sin(alpha) to it: 44 % of it per degree)
+    assert f[0] == pytest.approx(pull[0], rel=0.05)
 
 
 def test_pulled_chain_ends_are_refused_where_the_surface_meets_a_wall():

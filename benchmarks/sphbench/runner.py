@@ -49,10 +49,15 @@ class RunResult:
 
 def run_key(run: RunSpec, backend_name: str, backend_version: str, options: dict) -> str:
     """Content address of a run: the hash of everything that determines its result
-    (the resolved case, the backend, its version and options, the code revision)."""
-    blob = json.dumps({"resolved": run.resolved(), "backend": backend_name, "version": backend_version,
-                       "options": options, "revision": git_revision(), "sources": source_hash()},
-                      sort_keys=True, default=str)
+    (the resolved case, the backend, its version and options, the code revision) and of
+    the case overrides it was made with: a run with ``--set`` is an experiment and gets a
+    file of its own even where the override changes nothing, so it never takes the place
+    of the matrix point's result (:func:`sphbench.results.made_as_the_case_says`)."""
+    content = {"resolved": run.resolved(), "backend": backend_name, "version": backend_version,
+               "options": options, "revision": git_revision(), "sources": source_hash()}
+    if run.case.overrides:          # (absent otherwise: keys of plain runs are unchanged)
+        content["overrides"] = list(run.case.overrides)
+    blob = json.dumps(content, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:10]
 
 

@@ -36,9 +36,11 @@ What the seed leaves open, and what is done here:
   one or two particles, a splash): no curvature can be fitted; p_l = 0.
 * **How p_l acts** (backend option ``capillary_force``; the default is
   ``surface-energy``, with walls too: on a half-drop standing on a wall, R0 = 10 d
-  and 20 d, it keeps the contact angle at 88 and 82 degrees and the pressure at
-  +5.1 % and +0.3 % of gamma/R, where ``kernel-gradient`` let it spread to 74
-  degrees at -27 % and -16 %; ``sessile_drop``.  On the drop at rest, R0 = 10 d and 20 d, the pressure jump was -1.0 % and
+  and 20 d, its contact angle is 88 and 82 degrees on average over 0.3-0.6 s (it
+  still creeps: -8.8 and -8.6 degrees over that window; with the 'support' wall
+  normal -8.8 and -0.5) and the pressure +5.1 % and +0.3 % of gamma/R, where
+  ``kernel-gradient`` let it spread to 74 degrees at -27 % and -16 %;
+  ``sessile_drop``.  On the drop at rest, R0 = 10 d and 20 d, the pressure jump was -1.0 % and
   +0.2 % of gamma/R0 with ``surface-energy``, +6.0 % and +2.9 % with ``kernel-gradient``
   (spurious speed 5.7e-5 and 4.7e-3 m/s) and +0.5 % and -10.3 % with ``layer``
   (diverging; 6.3e-3 and 6.2e-3 m/s): see :func:`kernel_gradient_acceleration`).  The pressure in this method is
@@ -63,8 +65,9 @@ What the seed leaves open, and what is done here:
   :func:`surface_energy_acceleration`): each particle is pulled by gamma towards
   each of its two neighbours along the surface, which is the Laplace pressure of
   the circle through the three on the arc the particle stands for.  Unlike the
-  fitted forces it is conservative (no net work over a cycle) and pairwise (no
-  resultant, no torque), and it restores ripples shorter than the fit radius,
+  fitted forces it is pairwise along the edges, so on a closed surface (a free
+  body) it has no resultant and no torque and does no net work over a cycle; and it
+  restores ripples shorter than the fit radius,
   which the fitted curvature does not see: see ``drop_oscillation``.  Where the
   polygon is open (it ends on a wall, or the layer has a gap) its end particles
   are pulled by their end edge where they lie next to a wall (a neutral wall:
@@ -462,7 +465,7 @@ def surface_chain(pos, kind, flags, normal, start, index, hk, side):
 
 
 @njit(cache=True, parallel=True)
-def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, hk, ends, acc):
+def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, hk, ends, support_normal, acc):
     """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth;
     where a third particle names i, i has three edges and P is the length of that edge graph).
 
@@ -475,7 +478,9 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
     neighbours, on the arc ds it stands for.  Being the gradient of an energy, the
     force does no net work over a closed path while the edges stay the same (they are
     found anew every step), and being pairwise along the edges
-    it has no resultant and no torque.
+    it has no resultant and no torque, on a closed polygon: at the ends of an open
+    one (below) the end pulls are changed, and the resultant is then the line
+    tension the wall takes.
 
     ``ends``: what acts on a particle with one edge, the end of an open chain.
     Its end edge would pull it along the interface with the whole tension gamma
@@ -501,8 +506,8 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
       with no pull the pressure on the end's half spacing pushes it into the gap.
 
     ``END_NEUTRAL`` (the default) pulls the ends next to a wall and not the others;
-    ``END_PULL`` pulls all (free liquid bodies: a gap in a drop's rim is pulled
-    shut); ``END_FREE`` none.  No wall energy gamma cos(theta_e) for other contact
+    ``END_PULL`` pulls all (the open polygon's energy: for free liquid bodies, whose
+    rim closes, so that it has no ends); ``END_FREE`` none.  No wall energy gamma cos(theta_e) for other contact
     angles is modelled (the seed models none)."""
     for i in prange(kind.shape[0]):
         acc[i, 0] = 0.0
@@ -530,22 +535,34 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
         if edges < 2 and ends != END_PULL:
             if ends == END_FREE:
                 continue
-            # a wall next to the end?  The wall's normal from its particles within
-            # 0.75 h_k (1.5 d at h = 2 d), the kernel-weighted mean of r_i - r_j
+            # a wall next to the end?  (a wall particle within 0.75 h_k: 1.5 d at h = 2 d)
+            # The wall's normal: the kernel-weighted mean of the directions r_i - r_j from
+            # those particles, or (support_normal) minus the kernel gradient summed over
+            # every wall particle within the support, which a particle sliding along a flat
+            # lattice wall does not tilt
             wx = 0.0
             wy = 0.0
+            near = False
             for k in range(start[i], start[i + 1]):
                 j = index[k]
                 if kind[j] != FLUID:
                     dx = pos[i, 0] - pos[j, 0]
                     dy = pos[i, 1] - pos[j, 1]
                     r = math.sqrt(dx * dx + dy * dy)
-                    if 0.0 < r < 0.75 * hk:
-                        w = w_m4(r, hk)
+                    if r == 0.0:
+                        continue
+                    if r < 0.75 * hk:
+                        near = True
+                        if not support_normal:
+                            w = w_m4(r, hk)
+                            wx += w * dx / r
+                            wy += w * dy / r
+                    if support_normal and r < 2.0 * hk:
+                        w = -dw_m4(r, hk)
                         wx += w * dx / r
                         wy += w * dy / r
             wn = math.sqrt(wx * wx + wy * wy)
-            if wn == 0.0:
+            if not near or wn == 0.0:
                 continue          # the end of a gap in the layer: no pull
             wx /= wn
             wy /= wn

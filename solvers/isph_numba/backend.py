@@ -75,6 +75,10 @@ class ISPHNumba(Backend):
                                  "'neutral' (an end next to a wall is pulled by its end edge: a neutral wall, contact "
                                  "angle 90 degrees; an end at a gap in the layer is not), 'pull' (every end: free "
                                  "liquid bodies only) or 'free' (none: the contact line spreads)"),
+        "capillary_wall_normal": ("near", "surface tension, 'surface-energy' with 'neutral' ends: the wall normal at a "
+                                  "contact line: 'near' (the kernel-weighted mean direction from the wall particles "
+                                  "within 0.75 h_k) or 'support' (minus the kernel gradient summed over the wall "
+                                  "particles within the support)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
         "conduction_form": ("kirchhoff", "heat conduction sum: 'kirchhoff' (default), 'harmonic' (Cleary & Monaghan 1999) "
                             "or 'seed' (seed eq. 3 literally)"),
@@ -99,6 +103,7 @@ class ISPHNumba(Backend):
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
         _check_choice(opts, "capillary_force", tuple(_CAP_MODES))
         _check_choice(opts, "capillary_chain_ends", tuple(_CHAIN_ENDS))
+        _check_choice(opts, "capillary_wall_normal", ("near", "support"))
         if "surface_tension" in scene.physics:
             walls = bool(np.any(scene.kind != FLUID)) or len(scene.walls) > 0
             if walls and opts["capillary_net_force"] == "remove":
@@ -268,7 +273,7 @@ class ISPHNumba(Backend):
                 bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
                 diag["guard"], tension, gamma, thr, fit_radius, int(opts["curvature_smoothing"]),
                 balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
-                st_side, _CHAIN_ENDS[opts["capillary_chain_ends"]])
+                st_side, _CHAIN_ENDS[opts["capillary_chain_ends"]], opts["capillary_wall_normal"] == "support")
 
         for k_out in out_steps:
             if heat_model is None:

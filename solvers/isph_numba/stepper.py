@@ -85,7 +85,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
             one_sided, surface_mode, use_deficit, surface_threshold, integrator, av_alpha, av_c, viscous,
             grad_mode, wall_gravity, rate_limit, faces, clearance, wall_depth, bounds, d_time, d_dt, d_iter, d_err, d_ke, d_vmax, d_guard,
             tension, gamma, st_threshold, fit_radius, smoothing, balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
-            st_side, chain_ends):
+            st_side, chain_ends, support_normal):
     """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
     the time step is fixed, and output times are whole numbers of steps, because
     eq. (9) divides the correction displacement by dt and a sliver of a step
@@ -120,7 +120,7 @@ def advance(pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_re
             if cap_mode == 2:    # the layer and its normals only: the fit is not needed for the force
                 surface_layer(pos, kind, start, index, hk, st_threshold, st_flags, st_normal)
                 surface_chain(pos, kind, st_flags, st_normal, start, index, hk, st_side)
-                surface_energy_acceleration(pos, kind, st_flags, st_side, start, index, gamma, mass, hk, chain_ends,
+                surface_energy_acceleration(pos, kind, st_flags, st_side, start, index, gamma, mass, hk, chain_ends, support_normal,
                                             st_acc)
             else:
                 surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,

@@ -46,7 +46,7 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
         th = _theta_deg(ds)
         c = cmap(0.1 + 0.75 * thetas.index(th) / max(len(thetas) - 1, 1))
         d_mm = s["d"] * 1e3
-        style = "-" if abs(d_mm - 0.5) < 1e-6 else ":"
+        style = "-" if abs(d_mm - 0.5) < 1e-6 else (":" if d_mm > 0.5 else "-.")   # coarser dotted, finer dash-dot
         ax.plot(t, (xf - s["exit_x"]) * 1e3, style, color=c, lw=1.6,
                 label=f"SPH {th:g} deg, d = {d_mm:g} mm ({', '.join(_method(ds))})")
         tt = np.linspace(max(t[1], 1e-3), t[-1], 200)
@@ -58,7 +58,7 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=1 if len(thetas) == 1 else 2, loc="upper left")
     ax.set_title(title or "slope: front L(t) against Huppert's similarity solution", fontsize=10)
     return _save(fig, path)
 
@@ -184,5 +184,5 @@ def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, 
     if len({float(ds.attrs["spacing_m"]) for ds, _ in res}) > 1:
         figs.append((front_against_huppert(res, out / "slope_front_L_resolution.png",
                                            "slope 19.5 deg: L(t) at every spacing"),
-                     "front L(t) at 19.5 deg at every spacing run (dotted: other than the seed's 0.5 mm)"))
+                     "front L(t) at 19.5 deg at every spacing run (solid: the seed's 0.5 mm; dotted: coarser; dash-dot: finer)"))
     return figs

@@ -25,6 +25,8 @@ def _label(ds) -> str:
         parts.append(str(force))
     if force == "surface-energy" and "info_option_capillary_chain_ends" in ds.attrs:
         parts.append(f"{ds.attrs['info_option_capillary_chain_ends']} ends")
+        if ds.attrs["info_option_capillary_chain_ends"] == "neutral" and "info_option_capillary_wall_normal" in ds.attrs:
+            parts.append(f"{ds.attrs['info_option_capillary_wall_normal']} normal")
     return f"R0/d = {R0 / d:.0f} ({', '.join(parts)})"
 
 

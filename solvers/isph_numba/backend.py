@@ -66,8 +66,8 @@ class ISPHNumba(Backend):
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
                                 "only: a closed surface has none)"),
         "capillary_force": ("surface-energy", "surface tension: how the Laplace pressure acts: 'surface-energy' "
-                            "(minus the gradient of gamma x the length of the surface polygon: conservative, no "
-                            "resultant; ends at walls see capillary_chain_ends), 'kernel-gradient' (the fitted p_l as "
+                            "(minus the gradient of gamma x the length of the surface polygon: pairwise, so on a closed "
+                            "surface conservative with no resultant; its ends at walls and gaps: capillary_chain_ends), 'kernel-gradient' (the fitted p_l as "
                             "the opposite of the solver's pressure force of a uniform p_l: the near-surface layers in "
                             "equilibrium at p_l) or 'layer' (the fitted p_l as -p_l l n / m on the outermost layer: "
                             "CSF over one layer)"),

@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
-import numpy as np
 import xarray as xr
 
 from sphbench.reference_data import sessile_cap
@@ -35,17 +34,8 @@ def pressure_and_angle(results: list[xr.Dataset], path: Path) -> Path:
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10.0, 5.2))
     colours = plt.get_cmap("tab10")
     for n, ds in enumerate(sorted(results, key=lambda r: (-float(r.attrs["spacing_m"]), _label(r)))):
-        f = fluid(ds)
-        d = float(ds.attrs["spacing_m"])
         gamma = float(json.loads(ds.attrs["materials"])[0]["surface_tension"])
-        x, y, p = f["x"].values, f["y"].values, f["p"].values
-        ratio, angle = [], []
-        for k in range(x.shape[0]):
-            a, h, xa = sessile_metrics.cap(x[k], y[k], d)
-            R = sessile_cap.cap_radius(a, h)
-            near = np.hypot(x[k] - xa, y[k] - 0.5 * h) < min(R, h) / 3.0
-            ratio.append(float(p[k][near].mean()) * R / gamma)
-            angle.append(sessile_cap.contact_angle_deg(a, h))
+        ratio, angle = sessile_metrics.frame_series(fluid(ds), float(ds.attrs["spacing_m"]), gamma)
         t = ds["time"].values
         style = "-" if float(ds.attrs["spacing_m"]) == min(float(r.attrs["spacing_m"]) for r in results) else ":"
         ax0.plot(t[1:], ratio[1:], style, lw=1.2, color=colours(n % 10), label=_label(ds))

@@ -42,6 +42,19 @@ def cap(x: np.ndarray, y: np.ndarray, d: float) -> tuple[float, float, float]:
     return a, h, xa
 
 
+def frame_series(f, d: float, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame of the fluid dataset ``f``: (interior pressure R / gamma, contact angle [degree])."""
+    x, y, p = f["x"].values, f["y"].values, f["p"].values
+    ratio, angle = np.empty(x.shape[0]), np.empty(x.shape[0])
+    for k in range(x.shape[0]):
+        a, h, xa = cap(x[k], y[k], d)
+        R = ref.cap_radius(a, h)
+        near = np.hypot(x[k] - xa, y[k] - 0.5 * h) < min(R, h) / 3.0
+        ratio[k] = float(p[k][near].mean()) * R / gamma
+        angle[k] = ref.contact_angle_deg(a, h)
+    return ratio, angle
+
+
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     d = float(ds.attrs["spacing_m"])
     mat = json.loads(ds.attrs["materials"])[0]
@@ -51,14 +64,9 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     w = fluid(window(ds, t0, t1))
     if w.sizes["time"] == 0:
         raise ValueError(f"metrics window [{t0}, {t1}] s holds no output frame")
-    xw, yw, pw = w["x"].values, w["y"].values, w["p"].values
-    errors, angles = [], []
-    for k in range(xw.shape[0]):
-        a, h, xa = cap(xw[k], yw[k], d)
-        R = ref.cap_radius(a, h)
-        near = np.hypot(xw[k] - xa, yw[k] - 0.5 * h) < min(R, h) / 3.0
-        errors.append(float(pw[k][near].mean()) * R / gamma - 1.0)
-        angles.append(ref.contact_angle_deg(a, h))
+    ratio, angles = frame_series(w, d, gamma)
+    errors = ratio - 1.0
+    xw, yw = w["x"].values, w["y"].values
     umax = float(speeds(window(ds, t0, t1)).max())
     theta_e = ref.neutral_contact_angle_deg()
     a_end, h_end, _ = cap(xw[-1], yw[-1], d)
@@ -69,7 +77,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
                               "drop's height and base"),
         "contact_angle_error_deg": (float(np.mean(angles)) - theta_e, "degree",
                                     f"contact angle - {theta_e:g} (Young's angle of a neutral wall)"),
-        "contact_angle_drift_deg": (angles[-1] - angles[0], "degree", "contact angle change over the window"),
+        "contact_angle_drift_deg": (float(angles[-1] - angles[0]), "degree", "contact angle change over the window"),
         "cap_radius_final_m": (ref.cap_radius(a_end, h_end), "m", "cap radius at the last frame"),
         "spurious_speed_max": (umax, "m s-1", "largest fluid speed over the window (exact: 0)"),
         "spurious_capillary_number": (rho * nu * umax / gamma, "1", "mu u_max / gamma"),

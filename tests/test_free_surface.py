@@ -4,7 +4,7 @@ import pytest
 
 from sphbench.solvers.common.free_surface import centroid_offset, flag_surface
 from sphbench.solvers.common.kernels import kernel_scale
-from sphbench.solvers.common.neighbours import build_neighbour_list
+from sphbench.solvers.common.neighbours import build_neighbour_list, fluid_rows
 
 
 def square_patch(n=20, d=1.0):
@@ -18,7 +18,7 @@ def square_patch(n=20, d=1.0):
 def flags(pos, kind, hk, threshold):
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     off = np.zeros(len(pos))
-    centroid_offset(pos, kind, start, index, hk, off)
+    centroid_offset(pos, fluid_rows(kind), start, index, hk, off)
     out = np.zeros(len(pos), np.int8)
     flag_surface(off, kind, threshold, out)
     return out.astype(bool), off

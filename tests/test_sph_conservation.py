@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from sphbench.solvers.common.neighbours import build_neighbour_list
+from sphbench.solvers.common.neighbours import build_neighbour_list, fluid_rows
 from sphbench.solvers.common.pressure_gradient import pressure_acceleration
 from sphbench.solvers.common.viscosity import viscous_acceleration
 
@@ -23,7 +23,7 @@ def test_symmetric_pressure_term_conserves_momentum(grad_mode):
     hk = 1.5e-3
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     acc = np.zeros_like(pos)
-    pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, grad_mode, acc)
+    pressure_acceleration(pos, mass, p / rho ** 2, fluid_rows(kind), start, index, hk, grad_mode, acc)
     total = (mass[:, None] * acc).sum(axis=0)
     scale = np.abs(mass[:, None] * acc).sum()
     assert scale > 0
@@ -42,7 +42,7 @@ def test_pressure_term_on_uniform_pressure_lattice_is_zero_inside():
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     acc = np.zeros_like(pos)
     rho = np.full(n, 1000.0)
-    pressure_acceleration(pos, np.full(n, 1e-3), kind, np.full(n, 500.0), rho, start, index, hk, 0, acc)
+    pressure_acceleration(pos, np.full(n, 1e-3), 500.0 / rho ** 2, fluid_rows(kind), start, index, hk, 0, acc)
     inner = np.all((pos > 5 * d) & (pos < 25 * d), axis=1)
     assert np.max(np.abs(acc[inner])) < 1e-9 * np.max(np.abs(acc))
 
@@ -55,7 +55,7 @@ def test_viscous_term_conserves_momentum(av):
     hk = 1.5e-3
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     acc = np.zeros_like(pos)
-    viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, av, 5.0, acc)
+    viscous_acceleration(pos, vel, mass, rho, mu, kind, fluid_rows(kind), start, index, hk, av, 5.0, acc)
     total = (mass[:, None] * acc).sum(axis=0)
     assert np.all(np.abs(total) < 1e-12 * np.abs(mass[:, None] * acc).sum())
     # and it dissipates kinetic energy

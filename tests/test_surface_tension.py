@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from sphbench.solvers.common.neighbours import build_neighbour_list
+from sphbench.solvers.common.neighbours import build_neighbour_list, fluid_rows
 from sphbench.solvers.common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, fit_curvature, laplace_acceleration, surface_chain,
                                                      surface_curvature, surface_energy_acceleration, surface_layer)
 from sphbench.solvers.interface import FLUID, WALL
@@ -79,7 +79,7 @@ def test_disc_surface_layer_is_one_layer_and_curvature_is_near_one_over_R():
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     flags = np.zeros(len(pos), np.int8)
     normal = np.zeros_like(pos)
-    surface_layer(pos, kind, start, index, hk, 0.15 * d, flags, normal)
+    surface_layer(pos, kind, fluid_rows(kind), start, index, hk, 0.15 * d, flags, normal)
     r = np.hypot(pos[:, 0], pos[:, 1])
     flagged = r[flags == 1]
     # the outermost layer only: every flagged particle on the rim
@@ -112,7 +112,7 @@ def _surface_energy(pos, d, gamma=0.072, rho=1000.0, ends=END_NEUTRAL):
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     flags = np.zeros(len(pos), np.int8)
     normal = np.zeros_like(pos)
-    surface_layer(pos, kind, start, index, hk, 0.15 * d, flags, normal)
+    surface_layer(pos, kind, fluid_rows(kind), start, index, hk, 0.15 * d, flags, normal)
     side = np.full((len(pos), 2), -1, np.int64)
     surface_chain(pos, kind, flags, normal, start, index, hk, side)
     mass = np.full(len(pos), rho * d * d)

@@ -11,7 +11,7 @@ from sphbench.solvers.common.continuity import continuity_rate
 from sphbench.solvers.common.density_diffusion import add_density_diffusion, renormalised_density_gradient
 from sphbench.solvers.common.equation_of_state import TAIT_GAMMA, tait_density, tait_pressure
 from sphbench.solvers.common.kernels import kernel_scale
-from sphbench.solvers.common.neighbours import build_neighbour_list
+from sphbench.solvers.common.neighbours import build_neighbour_list, fluid_rows
 from sphbench.solvers.common.pressure_gradient import pressure_acceleration
 from sphbench.solvers.common.viscosity import viscous_acceleration
 from sphbench.solvers.conformance import scenes
@@ -29,11 +29,12 @@ def test_tait_pressure_linearises_to_c0_squared_and_inverts():
     rho = RHO0 * (1 + e)
     kind = np.full(len(e), FLUID, np.int8)
     p = np.zeros(len(e))
-    tait_pressure(rho, np.full(len(e), RHO0), np.full(len(e), b), kind, TAIT_GAMMA, p)
+    rows = np.arange(len(e), dtype=np.int32)
+    tait_pressure(rho, np.full(len(e), RHO0), np.full(len(e), b), rows, TAIT_GAMMA, p)
     np.testing.assert_allclose(p[:3], RHO0 * c0 ** 2 * e[:3], rtol=1e-3, atol=1e-12)   # dp/drho = c0^2 at rho0
     np.testing.assert_allclose(p[3:], b * ((1 + e[3:]) ** 7 - 1), rtol=1e-12)
     back = np.zeros(len(e))
-    tait_density(p, np.full(len(e), RHO0), np.full(len(e), b), np.full(len(e), WALL, np.int8), TAIT_GAMMA, back)
+    tait_density(p, np.full(len(e), RHO0), np.full(len(e), b), rows, TAIT_GAMMA, back)
     np.testing.assert_allclose(back, rho, rtol=1e-12)
 
 
@@ -51,13 +52,14 @@ def test_antuono_diffusion_leaves_a_linear_density_alone_where_molteni_does_not(
     rho = RHO0 * (1 + 0.01 * pos[:, 1] / pos[:, 1].max())       # a 1 % linear gradient, as under gravity
     mass = np.full(len(pos), RHO0 * d * d)
     grad = np.zeros_like(pos)
-    renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad)
+    fl = fluid_rows(kind)
+    renormalised_density_gradient(pos, mass, rho, kind, fl, start, index, hk, grad)
     # the renormalised gradient is exact for a linear field, also at the block's edges
     np.testing.assert_allclose(grad[:, 1], 0.01 * RHO0 / pos[:, 1].max(), rtol=1e-9)
     np.testing.assert_allclose(grad[:, 0], 0.0, atol=1e-9 * 0.01 * RHO0 / pos[:, 1].max())
     antuono, molteni = np.zeros(len(pos)), np.zeros(len(pos))
-    add_density_diffusion(pos, mass, rho, kind, start, index, hk, 0.1, 10.0, grad, True, antuono)
-    add_density_diffusion(pos, mass, rho, kind, start, index, hk, 0.1, 10.0, grad, False, molteni)
+    add_density_diffusion(pos, mass, rho, kind, fl, start, index, hk, 0.1, 10.0, grad, True, antuono)
+    add_density_diffusion(pos, mass, rho, kind, fl, start, index, hk, 0.1, 10.0, grad, False, molteni)
     edge = (pos[:, 1] < 2 * d) | (pos[:, 1] > pos[:, 1].max() - 2 * d)
     scale = np.abs(molteni[edge]).mean()
     assert scale > 1e-3 * RHO0                       # Molteni & Colagrossi diffuse the gradient at the edges ...
@@ -79,14 +81,15 @@ def test_the_fused_pair_pass_equals_the_one_term_loops():
     kind, mass = scene.kind, scene.mass
     start, index = build_neighbour_list(pos, kind, 2 * hk)
     grad = np.zeros_like(pos)
-    renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad)
+    fl = fluid_rows(kind)
+    renormalised_density_gradient(pos, mass, rho, kind, fl, start, index, hk, grad)
     a1, a2, r1 = np.zeros_like(pos), np.zeros_like(pos), np.zeros(len(pos))
-    pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, 1, a1)
-    viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, 0.0, 0.0, a2)
-    continuity_rate(pos, vel, mass, kind, start, index, hk, r1)
-    add_density_diffusion(pos, mass, rho, kind, start, index, hk, 0.1, 10.0, grad, True, r1)
+    pressure_acceleration(pos, mass, p / rho ** 2, fl, start, index, hk, 1, a1)
+    viscous_acceleration(pos, vel, mass, rho, mu, kind, fl, start, index, hk, 0.0, 0.0, a2)
+    continuity_rate(pos, vel, mass, kind, fl, start, index, hk, r1)
+    add_density_diffusion(pos, mass, rho, kind, fl, start, index, hk, 0.1, 10.0, grad, True, r1)
     acc, drho = np.zeros_like(pos), np.zeros(len(pos))
-    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, 1, 1.0, True, 0.1 * hk * 10.0, grad, True,
+    pair_rates(pos, vel, mass, kind, p / rho ** 2, rho, mu, fl, start, index, hk, 1, 1.0, True, 0.1 * hk * 10.0, grad, True,
                acc, drho)
     np.testing.assert_allclose(acc[f], (a1 + a2)[f], rtol=1e-10, atol=1e-10 * np.abs(a1).max())
     np.testing.assert_allclose(drho[f], r1[f], rtol=1e-10, atol=1e-10 * np.abs(r1).max())

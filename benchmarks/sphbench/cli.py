@@ -62,6 +62,10 @@ def cmd_run(args) -> int:
               f"{res.dataset.sizes['particle']} particles, "
               f"{info.get('particle_steps_per_s', float('nan')):.3g} particle-steps/s, "
               f"{info.get('mean_correction_iterations', float('nan')):.2f} correction iterations/step")
+        profile = phase_profile(info)
+        if profile:
+            print(f"  phases: {profile}" + (f"; compilation {info['compile_time_s']:.1f} s (not in the wall time)"
+                                           if info.get("compile_time_s") else ""))
         if info.get("wall_guard_moves_total"):
             print(f"  wall safety net moved a particle off a wall face {info['wall_guard_moves_total']} times")
         for name, value in res.metrics.items():
@@ -76,6 +80,17 @@ def cmd_run(args) -> int:
         elif not res.passed and args.gates:
             worst = max(worst, EXIT_GATE)
     return worst
+
+
+def phase_profile(info: dict) -> str:
+    """'neighbour_search 12 %, correction 40 %, ...' from a run's phase_*_s info, largest first."""
+    phases = {k[len("phase_"):-len("_s")]: float(v) for k, v in info.items()
+              if k.startswith("phase_") and k.endswith("_s")}
+    total = sum(phases.values())
+    if not total > 0:
+        return ""
+    return ", ".join(f"{name} {100 * v / total:.0f} %" for name, v in sorted(phases.items(), key=lambda kv: -kv[1])
+                     if v >= 0.005 * total)
 
 
 def cmd_backends(args) -> int:

@@ -122,7 +122,11 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         out = exc.partial
         if out is None:
             raise
-    wall = time.perf_counter() - t0
+    total = time.perf_counter() - t0
+    # compilation (or loading compiled code from numba's cache) is a phase of its own, never
+    # part of a run's wall time: a backend that reports it has done it before its clock started
+    compile_time = float(out.info.get("compile_time_s", 0.0) or 0.0)
+    wall = total - compile_time
     attrs = {
         "title": f"sphbench result: {run.run_id} on {backend.name}",
         "case": run.case.name, "run_id": run.run_id, "case_file": str(run.case.path),
@@ -131,7 +135,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         "resolved_parameters": run.resolved(), "sweep_point": run.sweep_point,
         "backend": backend.name, "backend_version": backend.version, "backend_options": options,
         "run_key": key, "source_hash": sources, "status": status, "status_message": message,
-        "wall_time_s": wall, "steps": int(out.info.get("steps", len(out.step_times))),
+        "wall_time_s": wall, "compile_time_s": compile_time, "steps": int(out.info.get("steps", len(out.step_times))),
         "spacing_m": scene.spacing, "n_particles": scene.n_particles, "n_fluid": scene.n_fluid,
         "physics_modules": sorted(scene.physics),
         "materials": [dataclasses.asdict(m) for m in scene.materials],

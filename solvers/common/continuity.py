@@ -12,7 +12,7 @@ import math
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import dw_m4
+from .kernels import PAIR_SUM, dw_m4
 
 
 @njit(cache=True)
@@ -21,21 +21,21 @@ def continuity_pair(m_j, dwdr, r, dvx, dvy, dx, dy):
     return m_j * dwdr / r * (dvx * dx + dvy * dy)
 
 
-@njit(cache=True, parallel=True)
-def continuity_rate(pos, vel, mass, kind, start, index, hk, drho):
-    """Writes d rho / dt into fluid rows of ``drho`` (0 in wall rows)."""
-    n = pos.shape[0]
-    support = 2.0 * hk
-    for i in prange(n):
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def continuity_rate(pos, vel, mass, kind, rows, start, index, hk, drho):
+    """Writes d rho / dt into the rows given (the fluid rows) of ``drho``."""
+    support2 = 4.0 * hk * hk
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         s = 0.0
-        if kind[i] == FLUID:
-            for k in range(start[i], start[i + 1]):
-                j = index[k]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                r = math.sqrt(dx * dx + dy * dy)
-                if r < support and r > 0.0:
-                    uj = vel[j, 0] if kind[j] == FLUID else 0.0
-                    vj = vel[j, 1] if kind[j] == FLUID else 0.0
-                    s += continuity_pair(mass[j], dw_m4(r, hk), r, vel[i, 0] - uj, vel[i, 1] - vj, dx, dy)
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < support2 and r2 > 0.0:
+                r = math.sqrt(r2)
+                uj = vel[j, 0] if kind[j] == FLUID else 0.0
+                vj = vel[j, 1] if kind[j] == FLUID else 0.0
+                s += continuity_pair(mass[j], dw_m4(r, hk), r, vel[i, 0] - uj, vel[i, 1] - vj, dx, dy)
         drho[i] = s

@@ -30,49 +30,50 @@ import math
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import dw_m4
+from .kernels import PAIR_SUM, SIGMA_2D, dw_m4, m4_slope
 
 
-@njit(cache=True, parallel=True)
-def renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad):
-    """<grad rho>^L [kg m^-4] of fluid rows into ``grad`` (N, 2); 0 in wall rows."""
-    n = pos.shape[0]
-    support = 2.0 * hk
-    for i in prange(n):
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def renormalised_density_gradient(pos, mass, rho, kind, rows, start, index, hk, grad):
+    """<grad rho>^L [kg m^-4] of the rows given (the fluid rows) into ``grad`` (N, 2)."""
+    inv_h = 1.0 / hk
+    cdw = SIGMA_2D / (hk * hk * hk)
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        rhoi = rho[i]
         gx = 0.0
         gy = 0.0
-        if kind[i] == FLUID:
-            mxx = 0.0
-            mxy = 0.0
-            myx = 0.0
-            myy = 0.0
-            for k in range(start[i], start[i + 1]):
-                j = index[k]
-                if kind[j] != FLUID:
-                    continue
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                r = math.sqrt(dx * dx + dy * dy)
-                if r < support and r > 0.0:
-                    f = mass[j] / rho[j] * dw_m4(r, hk) / r     # grad_a W_ab V_b = f r_ab
-                    # (r_b - r_a) (x) grad_a W_ab V_b = -f r_ab (x) r_ab
-                    mxx -= f * dx * dx
-                    mxy -= f * dx * dy
-                    myx -= f * dy * dx
-                    myy -= f * dy * dy
-                    drho = rho[j] - rho[i]
-                    gx += drho * f * dx
-                    gy += drho * f * dy
-            det = mxx * myy - mxy * myx
-            scale = 0.5 * (mxx + myy)
-            if abs(det) > 1e-3 * scale * scale:
-                lx = (myy * gx - mxy * gy) / det
-                ly = (-myx * gx + mxx * gy) / det
-                gx = lx
-                gy = ly
-            else:
-                gx = 0.0
-                gy = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        for k in range(start[i], start[i + 1]):     # branch-free (see ``density``)
+            j = index[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            rhoj = rho[j]
+            # grad_a W_ab V_b = f r_ab; fluid neighbours only; 0 beyond the support
+            f = mass[j] / rhoj * cdw * m4_slope(r * inv_h) * (1.0 / r if r > 0.0 else 0.0)
+            f = f if kind[j] == FLUID else 0.0
+            # (r_b - r_a) (x) grad_a W_ab V_b = -f r_ab (x) r_ab (symmetric)
+            mxx -= f * dx * dx
+            mxy -= f * dx * dy
+            myy -= f * dy * dy
+            drho = rhoj - rhoi
+            gx += drho * f * dx
+            gy += drho * f * dy
+        det = mxx * myy - mxy * mxy
+        scale = 0.5 * (mxx + myy)
+        if abs(det) > 1e-3 * scale * scale:
+            lx = (myy * gx - mxy * gy) / det
+            ly = (-mxy * gx + mxx * gy) / det
+            gx = lx
+            gy = ly
+        else:
+            gx = 0.0
+            gy = 0.0
         grad[i, 0] = gx
         grad[i, 1] = gy
 
@@ -87,16 +88,14 @@ def diffusion_pair(m_j, rho_i, rho_j, dwdr, r, dx, dy, gx, gy, use_gradient):
     return psi_r * f
 
 
-@njit(cache=True, parallel=True)
-def add_density_diffusion(pos, mass, rho, kind, start, index, hk, delta, c0, grad, use_gradient, drho):
-    """Adds D_a [kg m^-3 s^-1] to fluid rows of ``drho``.  ``grad`` is read only when
-    ``use_gradient`` (Antuono et al. 2010); otherwise Molteni & Colagrossi (2009)."""
-    n = pos.shape[0]
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def add_density_diffusion(pos, mass, rho, kind, rows, start, index, hk, delta, c0, grad, use_gradient, drho):
+    """Adds D_a [kg m^-3 s^-1] to the rows given (the fluid rows) of ``drho``.  ``grad`` is read
+    only when ``use_gradient`` (Antuono et al. 2010); otherwise Molteni & Colagrossi (2009)."""
     support = 2.0 * hk
     coef = delta * hk * c0
-    for i in prange(n):
-        if kind[i] != FLUID:
-            continue
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         s = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]

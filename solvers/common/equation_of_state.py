@@ -15,7 +15,6 @@ import math
 
 from numba import njit, prange
 
-from ..interface import FLUID
 
 TAIT_GAMMA = 7.0
 
@@ -32,18 +31,18 @@ def free_fall_speed(gravity: float, height: float) -> float:
 
 
 @njit(cache=True, parallel=True)
-def tait_pressure(rho, rho0, b, kind, gamma, p):
-    """Writes p = B_a ((rho_a/rho0_a)^gamma - 1) into fluid rows of ``p`` (B per particle)."""
-    for i in prange(rho.shape[0]):
-        if kind[i] == FLUID:
-            p[i] = b[i] * ((rho[i] / rho0[i]) ** gamma - 1.0)
+def tait_pressure(rho, rho0, b, rows, gamma, p):
+    """Writes p = B_a ((rho_a/rho0_a)^gamma - 1) into the rows given (the fluid rows; B per particle)."""
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        p[i] = b[i] * ((rho[i] / rho0[i]) ** gamma - 1.0)
 
 
 @njit(cache=True, parallel=True)
-def tait_density(p, rho0, b, kind, gamma, rho):
-    """The inverse on non-fluid rows: rho = rho0 (1 + p / B)^(1/gamma).  A tension beyond
-    -B (which no density can give) is held at rho = 1e-3 rho0, so that p / rho^2 stays finite."""
+def tait_density(p, rho0, b, rows, gamma, rho):
+    """The inverse on the rows given (wall rows): rho = rho0 (1 + p / B)^(1/gamma).  A tension
+    beyond -B (which no density can give) is held at rho = 1e-3 rho0, so that p / rho^2 stays finite."""
     floor = 1e-3 ** gamma
-    for i in prange(p.shape[0]):
-        if kind[i] != FLUID:
-            rho[i] = rho0[i] * max(1.0 + p[i] / b[i], floor) ** (1.0 / gamma)
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        rho[i] = rho0[i] * max(1.0 + p[i] / b[i], floor) ** (1.0 / gamma)

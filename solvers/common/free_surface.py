@@ -12,38 +12,35 @@ import math
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import w_m4
+from .kernels import PAIR_SUM, m4_shape
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=PAIR_SUM)
 def centroid_shift(pos, start, index, i, hk):
     """(sum_b W_ib (r_b - r_i), sum_b W_ib) over particle i's neighbourhood (itself,
-    fluid and wall neighbours): the kernel centroid relative to r_i is the first
-    divided by the second [m], and eq. (10)'s offset is its length."""
-    support = 2.0 * hk
-    sw = w_m4(0.0, hk)
+    fluid and wall neighbours), in units of sigma / h_k^2 (they cancel in the
+    centroid): the kernel centroid relative to r_i is the first divided by the
+    second [m], and eq. (10)'s offset is its length."""
+    inv_h = 1.0 / hk
+    sw = m4_shape(0.0)
     sx = 0.0
     sy = 0.0
-    for k in range(start[i], start[i + 1]):
+    for k in range(start[i], start[i + 1]):     # branch-free (see ``density``)
         j = index[k]
         dx = pos[j, 0] - pos[i, 0]
         dy = pos[j, 1] - pos[i, 1]
-        r = math.sqrt(dx * dx + dy * dy)
-        if r < support:
-            w = w_m4(r, hk)
-            sw += w
-            sx += w * dx
-            sy += w * dy
+        w = m4_shape(math.sqrt(dx * dx + dy * dy) * inv_h)
+        sw += w
+        sx += w * dx
+        sy += w * dy
     return sx, sy, sw
 
 
-@njit(cache=True, parallel=True)
-def centroid_offset(pos, kind, start, index, hk, out):
-    """|r_a - r_g|a| [m] for fluid rows (0 for wall rows)."""
-    for i in prange(pos.shape[0]):
-        if kind[i] != FLUID:
-            out[i] = 0.0
-            continue
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def centroid_offset(pos, rows, start, index, hk, out):
+    """|r_a - r_g|a| [m] of the rows given (the fluid rows)."""
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         sx, sy, sw = centroid_shift(pos, start, index, i, hk)
         out[i] = math.sqrt(sx * sx + sy * sy) / sw
 

@@ -76,17 +76,17 @@ def kirchhoff(T, k_s, k_l, T_s, dT):
 
 
 @njit(cache=True, parallel=True)
-def conduction_rate(pos, mass, rho, k, c, T, conducting, wall_active, wall_fixed, start, index, hk, form,
+def conduction_rate(pos, mass, rho, k, c, T, conducting, wall_active, wall_fixed, rows, start, index, hk, form,
                     law, phi, k_s, k_l, props, q, q_fixed, q_insulated):
     """``law[i]``: material index (-1 on a wall row without properties of its own);
     ``phi``: Phi(T) of every active row (FORM_KIRCHHOFF; NaN on wall rows without
     their own properties: computed with particle i's law); ``k_s``, ``k_l`` and
     ``props`` (enthalpy property rows: T_s in column 0, dT in column 1) define the
-    law of each row."""
-    n = pos.shape[0]
+    law of each row.  ``rows``: the conducting rows (only they are written)."""
     support = 2.0 * hk
     eta2 = (0.01 * hk) ** 2
-    for i in prange(n):
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         qi = 0.0
         qf = 0.0
         qn = 0.0

@@ -23,6 +23,16 @@ from numba import njit
 SIGMA_2D = 10.0 / (7.0 * math.pi)
 SUPPORT_CONVENTIONS = ("2h", "h")
 
+#: numba ``fastmath`` flags of the pair loops of ``common``: only ``reassoc``, which lets
+#: LLVM vectorise the sum over a particle's neighbours (four pairs at a time with AVX2).
+#: The sum is then taken in another order than the list's: the result differs at the
+#: rounding level (1e-16 relative), is the same from run to run and at any thread count
+#: (each particle's sum is one thread's), and may differ on a CPU with wider vectors.  No
+#: other liberty is taken (no ``nnan``/``ninf``: a blow-up's NaN still propagates and is
+#: caught).  Measured on this 2-core machine (hydrostatic tank at 40 after 2 s, per listed
+#: pair and thread): summation 4.2 -> 2.9 ns, pressure force 8.2 -> 3.7 ns.
+PAIR_SUM = {"reassoc"}
+
 
 def kernel_scale(h: float, support: str) -> float:
     """Kernel scale h_k [m] such that the support radius is 2 h_k."""
@@ -33,30 +43,38 @@ def kernel_scale(h: float, support: str) -> float:
     raise ValueError(f"kernel support must be one of {SUPPORT_CONVENTIONS}, got {support!r}")
 
 
-@njit(cache=True, fastmath=False)
+# The kernel as a function of q = r / h_k, without its normalisation, written
+# without branches: max(2 - q, 0)^3 / 4 - max(1 - q, 0)^3 is the same polynomial
+# as the piecewise form above on each piece (expand it), and branch-free code is
+# what the pair loops want (the pieces of a neighbour's q are not predictable).
+# The pair loops take q = r * (1 / h_k) and the normalisations once per call.
+
+@njit(cache=True)
+def m4_shape(q):
+    """W(r) h_k^2 / sigma  (dimensionless)."""
+    a = max(2.0 - q, 0.0)
+    b = max(1.0 - q, 0.0)
+    return 0.25 * a * a * a - b * b * b
+
+
+@njit(cache=True)
+def m4_slope(q):
+    """dW/dr h_k^3 / sigma  (dimensionless, <= 0)."""
+    a = max(2.0 - q, 0.0)
+    b = max(1.0 - q, 0.0)
+    return 3.0 * b * b - 0.75 * a * a
+
+
+@njit(cache=True)
 def w_m4(r, hk):
     """Kernel value W(r) [m^-2]."""
-    q = r / hk
-    s = SIGMA_2D / (hk * hk)
-    if q < 1.0:
-        return s * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return s * 0.25 * t * t * t
-    return 0.0
+    return SIGMA_2D / (hk * hk) * m4_shape(r / hk)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True)
 def dw_m4(r, hk):
     """Radial derivative dW/dr [m^-3] (<= 0).  grad_a W_ab = dW/dr * r_ab / |r_ab|."""
-    q = r / hk
-    s = SIGMA_2D / (hk * hk * hk)
-    if q < 1.0:
-        return s * (-3.0 * q + 2.25 * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return -s * 0.75 * t * t
-    return 0.0
+    return SIGMA_2D / (hk * hk * hk) * m4_slope(r / hk)
 
 
 # Thomas & Couchman (1992) gradient: |dW/dr| held at its maximum (q = 2/3) inside
@@ -68,21 +86,25 @@ def dw_m4(r, hk):
 #   1 + pi sigma int_0^{2/3} q^2 (1 - 3/2 q)^2 dq = 1 + (10/7)(4/405)
 # dw_m4_tc divides by it, so that it reproduces a linear pressure field.
 TC_NORM = 1.0 + (10.0 / 7.0) * (4.0 / 405.0)
+_INV_TC_NORM = 1.0 / TC_NORM
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True)
+def tc_slope(q):
+    """The Thomas-Couchman dW/dr h_k^3 / sigma, normalised by TC_NORM (m4_slope(2/3) = -1)."""
+    return (m4_slope(q) if q >= 2.0 / 3.0 else -1.0) * _INV_TC_NORM
+
+
+@njit(cache=True)
 def dw_m4_tc(r, hk):
     """Thomas-Couchman radial derivative [m^-3], normalised by TC_NORM (<= 0)."""
-    q = r / hk
-    s = SIGMA_2D / (hk * hk * hk)
-    if q < 2.0 / 3.0:
-        return -s / TC_NORM
-    if q < 1.0:
-        return s * (-3.0 * q + 2.25 * q * q) / TC_NORM
-    if q < 2.0:
-        t = 2.0 - q
-        return -s * 0.75 * t * t / TC_NORM
-    return 0.0
+    return SIGMA_2D / (hk * hk * hk) * tc_slope(r / hk)
+
+
+@njit(cache=True)
+def pressure_slope(q, grad_mode):
+    """The kernel slope of a pressure force: 0 = M4, 1 = Thomas-Couchman."""
+    return tc_slope(q) if grad_mode == 1 else m4_slope(q)
 
 
 @njit(cache=True)

@@ -4,20 +4,14 @@
 
 Pairwise antisymmetric, so it conserves linear momentum exactly between fluid
 particles.  Wall particles take part as neighbours (with the pressure the
-caller gives them) but are never accelerated.
+caller gives them) but are never accelerated: only the rows given (the fluid
+rows) are written.
 """
 import math
 
 from numba import njit, prange
 
-from ..interface import FLUID
-from .kernels import dw_m4, dw_m4_tc, lattice_kernel_sum
-
-
-@njit(cache=True)
-def pressure_pair(m_j, pi_over_rho2, p_j, rho_j, dwdr, r):
-    """The pair coefficient f with a_a += f r_ab:  -m_b (p_a/rho_a^2 + p_b/rho_b^2) W'(r) / r."""
-    return -m_j * (pi_over_rho2 + p_j / (rho_j * rho_j)) * dwdr / r
+from .kernels import PAIR_SUM, SIGMA_2D, dw_m4, dw_m4_tc, lattice_kernel_sum, pressure_slope
 
 
 @njit(cache=True)
@@ -25,28 +19,41 @@ def kernel_gradient(r, hk, grad_mode):
     return dw_m4_tc(r, hk) if grad_mode == 1 else dw_m4(r, hk)
 
 
-@njit(cache=True, parallel=True)
-def pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, grad_mode, acc):
-    """``grad_mode`` 0: the M4 kernel gradient; 1: the Thomas-Couchman gradient
-    (``kernels.dw_m4_tc``), which has no pairing instability under compression at h_k = 2d."""
-    n = pos.shape[0]
-    support = 2.0 * hk
-    for i in prange(n):
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def pressure_acceleration(pos, mass, p_over_rho2, rows, start, index, hk, grad_mode, acc):
+    """The acceleration of the rows given (the fluid rows) from ``p_over_rho2`` = p / rho^2
+    of every particle (fluid and wall neighbours) [m^5 kg^-1 s^-2] (the caller forms it once
+    per pass: no division by rho_b^2 per pair).  ``grad_mode`` 0: the M4 kernel gradient;
+    1: the Thomas-Couchman gradient (``kernels.tc_slope``), which has no pairing instability
+    under compression at h_k = 2d."""
+    inv_h = 1.0 / hk
+    cdw = SIGMA_2D / (hk * hk * hk)
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        pi = p_over_rho2[i]
         ax = 0.0
         ay = 0.0
-        if kind[i] == FLUID:
-            pi = p[i] / (rho[i] * rho[i])
-            for k in range(start[i], start[i + 1]):
-                j = index[k]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                r = math.sqrt(dx * dx + dy * dy)
-                if r < support and r > 0.0:
-                    f = pressure_pair(mass[j], pi, p[j], rho[j], kernel_gradient(r, hk, grad_mode), r)
-                    ax += f * dx
-                    ay += f * dy
-        acc[i, 0] = ax
-        acc[i, 1] = ay
+        for k in range(start[i], start[i + 1]):     # branch-free (see ``density``)
+            j = index[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r = math.sqrt(dx * dx + dy * dy)
+            inv_r = 1.0 / r if r > 0.0 else 0.0     # a coincident pair: r_ab = 0, no force
+            f = -mass[j] * (pi + p_over_rho2[j]) * pressure_slope(r * inv_h, grad_mode) * inv_r
+            ax += f * dx
+            ay += f * dy
+        acc[i, 0] = cdw * ax
+        acc[i, 1] = cdw * ay
+
+
+@njit(cache=True, parallel=True)
+def pressure_over_density2(p, rho, rows, out):
+    """out = p / rho^2 on the rows given."""
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        out[i] = p[i] / (rho[i] * rho[i])
 
 
 @njit(cache=True)

@@ -28,16 +28,15 @@ def outside_bounds(pos, kind, bounds):
 
 
 @njit(cache=True)
-def fluid_stats(pos, vel, mass, kind, bounds):
+def fluid_stats(pos, vel, mass, rows, bounds):
     """(kinetic energy [J m-1], largest speed [m s-1], all finite, all inside the bounds)
-    over the fluid rows."""
+    over the rows given (the fluid rows)."""
     ke = 0.0
     vmax = 0.0
     finite = True
     inside = True
-    for i in range(pos.shape[0]):
-        if kind[i] != FLUID:
-            continue
+    for a in range(rows.shape[0]):
+        i = rows[a]
         u = vel[i, 0]
         v = vel[i, 1]
         s2 = u * u + v * v

@@ -79,6 +79,7 @@ What the seed leaves open, and what is done here:
   times only.
 """
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -89,15 +90,58 @@ from .kernels import dw_m4, dw_m4_tc, w_m4
 from .neighbours import build_neighbour_list
 
 FLAT_LIMIT = 1.0e-3        # |kappa| * fit_radius below which the surface counts as flat
+# A neighbour's normal must point to the same side (n_i . n_j > SAME_SIDE) to join the fit.
+# Not 0: at a lattice corner the normals of the two faces are perpendicular and their dot
+# product is rounding (+-1e-16), so the corner's fit took a face particle or not by the
+# sign of a rounding error: mirror images of a symmetric scene fitted different point
+# sets (curvature 39.1 against 37.9 1/m on the conformance collapse at t = 0).
+SAME_SIDE = 1.0e-9
 MAX_FIT_POINTS = 64
 GAUSS_NEWTON_ITERATIONS = 30
 END_PULL = 0       # chain ends: every end pulled by its end edge (the open polygon's energy)
 END_FREE = 1       # no end pulled
 END_NEUTRAL = 2    # an end next to a wall pulled (a neutral wall: contact angle 90 degrees), a gap's end not
+MODE_LAYER = 0             # how the Laplace pressure acts (:func:`capillary_acceleration`)
+MODE_KERNEL_GRADIENT = 1
+MODE_SURFACE_ENERGY = 2
+
+
+class Capillary(NamedTuple):
+    """Surface tension as a step loop carries it: its settings and work arrays
+    (length-1 arrays when the case has no surface tension: :func:`capillary_work`)."""
+    on: bool
+    mode: int                  # MODE_LAYER, MODE_KERNEL_GRADIENT or MODE_SURFACE_ENERGY
+    gamma: np.ndarray          # (N,) [N m-1]
+    threshold: float           # centroid offset of the surface layer [m]
+    fit_radius: float          # [m]
+    smoothing: int             # passes of curvature smoothing
+    balance: bool              # remove the net force (free bodies only)
+    chain_ends: int            # END_PULL, END_FREE or END_NEUTRAL (surface-energy)
+    support_normal: bool       # the wall normal at a contact line (surface-energy, neutral ends)
+    flags: np.ndarray          # (N,) int8 outermost layer
+    normal: np.ndarray         # (N, 2)
+    kappa: np.ndarray          # (N,) [m-1]
+    fit_status: np.ndarray     # (N,) int64
+    length: np.ndarray         # (N,) [m]
+    acc: np.ndarray            # (N, 2) [m s-2]
+    side: np.ndarray           # (N, 2) int64 polygon neighbours
+
+
+def capillary_work(on: bool, n: int, gamma, mode: int = MODE_LAYER, threshold: float = 0.0,
+                   fit_radius: float = 0.0, smoothing: int = 0, balance: bool = False,
+                   chain_ends: int = END_NEUTRAL, support_normal: bool = False) -> Capillary:
+    """A :class:`Capillary` for ``n`` particles (``gamma`` per particle), or an idle one."""
+    m = n if on else 1
+    return Capillary(on=on, mode=mode, gamma=np.asarray(gamma, dtype=np.float64) if on else np.zeros(1),
+                     threshold=threshold, fit_radius=fit_radius, smoothing=smoothing, balance=on and balance,
+                     chain_ends=chain_ends, support_normal=support_normal,
+                     flags=np.zeros(m, dtype=np.int8), normal=np.zeros((m, 2)), kappa=np.zeros(m),
+                     fit_status=np.zeros(m, dtype=np.int64), length=np.zeros(m), acc=np.zeros((m, 2)),
+                     side=np.full((m, 2), -1, dtype=np.int64))
 
 
 @njit(cache=True, parallel=True)
-def surface_layer(pos, kind, start, index, hk, threshold, flags, normal):
+def surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal):
     """Flag the outermost layer of fluid particles and give each fluid particle
     its outward unit normal (zero where the centroid offset vanishes).
 
@@ -106,15 +150,15 @@ def surface_layer(pos, kind, start, index, hk, threshold, flags, normal):
     (ii) no other particle, fluid or wall, lies in the 45-degree cone ahead of
     it along its normal within the kernel support (nothing between it and the
     gas: the test of Marrone et al. 2010's "umbrella" in a simpler form).  The
-    normal is the direction away from the kernel centroid."""
-    n = pos.shape[0]
+    normal is the direction away from the kernel centroid.  ``rows``: the fluid rows
+    (every other row gets no flag and a zero normal)."""
     support = 2.0 * hk
-    for i in prange(n):
+    for i in prange(pos.shape[0]):
         normal[i, 0] = 0.0
         normal[i, 1] = 0.0
         flags[i] = 0
-        if kind[i] != FLUID:
-            continue
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         sx, sy, sw = centroid_shift(pos, start, index, i, hk)
         off = math.sqrt(sx * sx + sy * sy)
         if off <= 0.0:
@@ -270,7 +314,7 @@ def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa,
             j = index[k]
             if kind[j] != FLUID or flags[j] == 0 or m >= MAX_FIT_POINTS:
                 continue
-            if normal[j, 0] * nx + normal[j, 1] * ny <= 0.0:
+            if normal[j, 0] * nx + normal[j, 1] * ny <= SAME_SIDE:
                 continue
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
@@ -325,15 +369,15 @@ def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work
 
 
 @njit(cache=True)
-def surface_curvature_field(pos, kind, start, index, hk, threshold, fit_radius, smoothing,
+def surface_curvature_field(pos, kind, rows, start, index, hk, threshold, fit_radius, smoothing,
                             flags, normal, kappa, fit_status, length):
     """The whole surface-tension geometry of one step: the surface layer and its
     normals (from the solver's neighbour list), then the curvature fit over the
     surface particles alone, within ``fit_radius`` (which may exceed the kernel
     support: a list of surface-surface pairs is built for it), then
     ``smoothing`` passes of kernel averaging.  Fills ``flags``, ``normal``,
-    ``kappa``, ``fit_status`` and ``length`` for every row."""
-    surface_layer(pos, kind, start, index, hk, threshold, flags, normal)
+    ``kappa``, ``fit_status`` and ``length`` for every row (``rows``: the fluid rows)."""
+    surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal)
     idx = np.flatnonzero(flags)
     m = idx.shape[0]
     kappa[:] = 0.0
@@ -380,7 +424,7 @@ def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
 
 
 @njit(cache=True, parallel=True)
-def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, start, index, hk, grad_mode, acc):
+def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, rows, start, index, hk, grad_mode, acc):
     """The Laplace pressure as the pressure of the missing gas side, in the
     solver's own pressure operator: a_i = (2 p_l,i / rho_i) sum_j (m_j/rho_j) grad_i W_ij.
 
@@ -393,14 +437,14 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, star
     average of the fitted curvature of the surface-layer particles within the
     support (fluid particles with none take 0; deep in the liquid the gradient sum
     vanishes anyway).  Wall neighbours fill the kernel like fluid ones.
-    ``grad_mode`` is the correction's kernel gradient (0 M4, 1 Thomas-Couchman)."""
-    n = pos.shape[0]
+    ``grad_mode`` is the correction's kernel gradient (0 M4, 1 Thomas-Couchman); ``rows``
+    the fluid rows."""
     support = 2.0 * hk
-    for i in prange(n):
+    for i in prange(pos.shape[0]):
         acc[i, 0] = 0.0
         acc[i, 1] = 0.0
-        if kind[i] != FLUID:
-            continue
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         # local Laplace pressure from the surface layer around i
         sw = 0.0
         sk = 0.0
@@ -610,3 +654,32 @@ def capillary_dt_limit(rho, gamma, hk):
     if gamma <= 0.0:
         return float("inf")
     return 0.25 * math.sqrt(rho * hk ** 3 / (2.0 * math.pi * gamma))
+
+
+@njit(cache=True)
+def capillary_acceleration(pos, kind, mass, rho, nl, hk, grad_mode, cap):
+    """The capillary acceleration of the surface layer at ``pos`` into ``cap.acc``, by
+    ``cap.mode`` (``nl``: the ``common.neighbours.NeighbourList``; ``grad_mode``: the
+    solver's pressure kernel gradient, for the kernel-gradient mode)."""
+    if cap.mode == MODE_SURFACE_ENERGY:    # the layer and its normals only: no fit needed for the force
+        surface_layer(pos, kind, nl.fluid, nl.start, nl.index, hk, cap.threshold, cap.flags, cap.normal)
+        surface_chain(pos, kind, cap.flags, cap.normal, nl.start, nl.index, hk, cap.side)
+        surface_energy_acceleration(pos, kind, cap.flags, cap.side, nl.start, nl.index, cap.gamma, mass, hk,
+                                    cap.chain_ends, cap.support_normal, cap.acc)
+    else:
+        surface_curvature_field(pos, kind, nl.fluid, nl.start, nl.index, hk, cap.threshold, cap.fit_radius,
+                                cap.smoothing, cap.flags, cap.normal, cap.kappa, cap.fit_status, cap.length)
+        if cap.mode == MODE_LAYER:
+            laplace_acceleration(kind, cap.flags, cap.normal, cap.kappa, cap.length, cap.gamma, mass, cap.acc)
+        else:
+            kernel_gradient_acceleration(pos, kind, cap.flags, cap.kappa, cap.gamma, mass, rho, nl.fluid,
+                                         nl.start, nl.index, hk, grad_mode, cap.acc)
+    if cap.balance:
+        remove_net_force(kind, cap.flags, mass, cap.acc)
+
+
+@njit(cache=True)
+def fit_frame_curvature(pos, kind, nl, hk, cap):
+    """The fitted curvature of the surface layer (``cap.kappa``), for an output frame."""
+    surface_curvature_field(pos, kind, nl.fluid, nl.start, nl.index, hk, cap.threshold, cap.fit_radius,
+                            cap.smoothing, cap.flags, cap.normal, cap.kappa, cap.fit_status, cap.length)

@@ -9,8 +9,9 @@ use 0.1 h, a larger guard against r -> 0 that changes nothing at lattice spacing
 Wall particles are at rest and carry the viscosity of the fluid they touch,
 which gives a no-slip wall.
 
-Optional artificial viscosity (Monaghan 1992), a numerical device for
-damping particle noise, off unless a case asks for it:
+Artificial viscosity (Monaghan 1992), a numerical device for damping particle
+noise (its strength is the backend's option; ``isph-numba``'s default variant
+turns it on, and reports the viscosity it amounts to):
 
     a_a += - sum_b m_b Pi_ab grad_a W_ab,
     Pi_ab = - alpha c mu_ab / rho_ab,  mu_ab = h_k v_ab.r_ab / (|r_ab|^2 + eta^2)  if v_ab.r_ab < 0, else 0
@@ -20,50 +21,59 @@ import math
 from numba import njit, prange
 
 from ..interface import FLUID
-from .kernels import dw_m4
+from .kernels import PAIR_SUM, SIGMA_2D, m4_slope
 
 
-@njit(cache=True)
-def morris_pair(m_j, mu_i, mu_j, rho_i, rho_j, r, r2, dwdr, eta2):
-    """The pair coefficient f with a_a += f v_ab:  m_b (mu_a + mu_b)/(rho_a rho_b) r W'(r) / (r^2 + eta^2)."""
-    return m_j * (mu_i + mu_j) / (rho_i * rho_j) * (r * dwdr) / (r2 + eta2)
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def viscous_acceleration(pos, vel, mass, rho, mu, kind, rows, start, index, hk, av_alpha, av_c, acc):
+    """Writes the viscous (+ artificial) acceleration of the rows given (the fluid rows) into ``acc``.
 
-
-@njit(cache=True, parallel=True)
-def viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, av_alpha, av_c, acc):
-    """Writes the viscous (+ artificial) acceleration of fluid rows into ``acc``."""
-    n = pos.shape[0]
-    support = 2.0 * hk
+    Written for speed (the formula above, arranged):
+    G = W'(r)/r and 1/(r^2 + eta^2) are formed once per pair, and the artificial term
+    is branch-free (min(v_ab.r_ab, 0)), which halved its cost against a branch taken
+    by half the pairs."""
+    inv_h = 1.0 / hk
+    cdw = SIGMA_2D / (hk * hk * hk)
     eta2 = (0.01 * hk) ** 2
-    for i in prange(n):
+    art = av_alpha > 0.0
+    avk = av_alpha * av_c * hk
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        ui = vel[i, 0]
+        vi = vel[i, 1]
+        mui = mu[i]
+        rhoi = rho[i]
         ax = 0.0
         ay = 0.0
-        if kind[i] == FLUID:
-            for k in range(start[i], start[i + 1]):
-                j = index[k]
-                dx = pos[i, 0] - pos[j, 0]
-                dy = pos[i, 1] - pos[j, 1]
-                r2 = dx * dx + dy * dy
-                r = math.sqrt(r2)
-                if r >= support or r == 0.0:
-                    continue
-                dwdr = dw_m4(r, hk)
-                uj = vel[j, 0] if kind[j] == FLUID else 0.0
-                vj = vel[j, 1] if kind[j] == FLUID else 0.0
-                dvx = vel[i, 0] - uj
-                dvy = vel[i, 1] - vj
-                muj = mu[j] if kind[j] == FLUID else mu[i]
-                # r_ab . grad_a W = r dW/dr
-                f = morris_pair(mass[j], mu[i], muj, rho[i], rho[j], r, r2, dwdr, eta2)
-                ax += f * dvx
-                ay += f * dvy
-                if av_alpha > 0.0:
-                    vr = dvx * dx + dvy * dy
-                    if vr < 0.0:
-                        muab = hk * vr / (r2 + eta2)
-                        pi_ab = -av_alpha * av_c * muab / (0.5 * (rho[i] + rho[j]))
-                        g = -mass[j] * pi_ab * dwdr / r
-                        ax += g * dx
-                        ay += g * dy
+        for k in range(start[i], start[i + 1]):     # branch-free (see ``density``)
+            j = index[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            r = math.sqrt(r2)
+            g = cdw * m4_slope(r * inv_h) * (1.0 / r if r > 0.0 else 0.0)     # W'(r) / r (0 beyond 2 h_k)
+            # walls are at rest and take the viscosity of the fluid they touch; the loads are
+            # unconditional and only their use is selected, which lets the loop vectorise
+            fluid_j = kind[j] == FLUID
+            uj = vel[j, 0]
+            vj = vel[j, 1]
+            muj = mu[j]
+            dvx = ui - (uj if fluid_j else 0.0)
+            dvy = vi - (vj if fluid_j else 0.0)
+            muj = muj if fluid_j else mui
+            rhoj = rho[j]
+            inv_r2e = 1.0 / (r2 + eta2)
+            # m_b (mu_a + mu_b)/(rho_a rho_b) (r_ab . grad W) / (r^2 + eta^2), r_ab . grad W = r^2 G
+            f = mass[j] * (mui + muj) / (rhoi * rhoj) * r2 * inv_r2e * g
+            ax += f * dvx
+            ay += f * dvy
+            if art:
+                # -m_b Pi_ab G r_ab, Pi_ab = -alpha c h_k min(v_ab.r_ab, 0) / (r^2 + eta^2) / rho_ab
+                vr = min(dvx * dx + dvy * dy, 0.0)
+                h = mass[j] * g * (avk * vr * inv_r2e) * (2.0 / (rhoi + rhoj))
+                ax += h * dx
+                ay += h * dy
         acc[i, 0] = ax
         acc[i, 1] = ay

@@ -13,39 +13,32 @@ import math
 
 from numba import njit, prange
 
-from ..interface import WALL
-from .kernels import w_m4
+from .kernels import PAIR_SUM, m4_shape
 
 
-@njit(cache=True, parallel=True)
-def extrapolate_wall_pressure(pos, kind, p, rho, rho_scale, start, index, hk, gx, gy, out):
-    """Writes p_w into wall rows of ``out`` (fluid rows copy ``p``).  The gravity term
-    uses rho_f / rho_scale_f: pass ones for a pressure [Pa]; the density correction
-    passes rho0 to extrapolate a relative density error instead."""
-    n = pos.shape[0]
-    support = 2.0 * hk
-    for i in prange(n):
-        if kind[i] != WALL:
-            out[i] = p[i]
-            continue
+@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+def extrapolate_wall_pressure(pos, p, rho, rho_scale, rows, start, index, hk, gx, gy, out):
+    """Writes p_w into the rows given (wall rows: ``neighbours.wall_rows``, the walls with a
+    fluid neighbour; their lists hold fluid only).  The gravity term uses rho_f /
+    rho_scale_f: pass ones for a pressure [Pa]; the density correction passes rho0 to
+    extrapolate a relative density error instead.  Other rows of ``out`` are not written."""
+    inv_h = 1.0 / hk
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         sw = 0.0
         sp = 0.0
-        for k in range(start[i], start[i + 1]):
+        for k in range(start[i], start[i + 1]):     # branch-free (see ``density``)
             j = index[k]
-            if kind[j] == WALL:
-                continue
             dx = pos[i, 0] - pos[j, 0]
             dy = pos[i, 1] - pos[j, 1]
-            r = math.sqrt(dx * dx + dy * dy)
-            if r < support:
-                w = w_m4(r, hk)
-                sw += w
-                sp += (p[j] + rho[j] / rho_scale[j] * (gx * dx + gy * dy)) * w
+            w = m4_shape(math.sqrt(dx * dx + dy * dy) * inv_h)
+            sw += w
+            sp += (p[j] + rho[j] / rho_scale[j] * (gx * dx + gy * dy)) * w
         out[i] = sp / sw if sw > 0.0 else 0.0
 
 
 @njit(cache=True)
-def keep_off_wall_faces(pos, kind, faces, clearance, depth):
+def keep_off_wall_faces(pos, rows, faces, clearance, depth):
     """Safety net against wall penetration: a fluid particle closer than
     ``clearance`` [m] to a wall face (or behind it, up to ``depth`` inside the
     wall) is moved along the face normal back to ``clearance``.
@@ -57,9 +50,8 @@ def keep_off_wall_faces(pos, kind, faces, clearance, depth):
     particle through.
     """
     moved = 0
-    for i in range(pos.shape[0]):
-        if kind[i] == WALL:
-            continue
+    for a in range(rows.shape[0]):
+        i = rows[a]
         for f in range(faces.shape[0]):
             x0 = faces[f, 0]
             y0 = faces[f, 1]
@@ -81,15 +73,14 @@ def keep_off_wall_faces(pos, kind, faces, clearance, depth):
 
 
 @njit(cache=True)
-def stop_velocity_into_walls(pos_before, pos, vel, kind):
+def stop_velocity_into_walls(pos_before, pos, vel, rows):
     """After :func:`keep_off_wall_faces` (``pos_before``: the positions before it): a
     particle it moved loses the part of its velocity pointing back into the wall (along
     minus its displacement), so that a backend that integrates velocities (not one that
     takes them from displacements) does not keep driving it into the wall, and its
     continuity density does not grow against a wall it cannot reach."""
-    for i in range(pos.shape[0]):
-        if kind[i] == WALL:
-            continue
+    for a in range(rows.shape[0]):
+        i = rows[a]
         dx = pos[i, 0] - pos_before[i, 0]
         dy = pos[i, 1] - pos_before[i, 1]
         s = math.sqrt(dx * dx + dy * dy)

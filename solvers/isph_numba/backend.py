@@ -16,20 +16,25 @@ import numpy as np
 from ..common.density import shepard_average, summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
-from ..common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, capillary_dt_limit,
-                                     surface_curvature_field)
-from ..common.neighbours import build_neighbour_list, cell_order
+from ..common.neighbours import all_rows, build_list, cell_order
+from ..common.phase_clock import PhaseClock
+from ..common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, MODE_KERNEL_GRADIENT, MODE_LAYER,
+                                     MODE_SURFACE_ENERGY, Capillary, capillary_dt_limit, capillary_work,
+                                     fit_frame_curvature)
 from ..common.walls import extrapolate_wall_pressure
-from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene,
+from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
                          SimulationBlowUp, check_supported)
 from . import stepper, thermal
+from .state import PHASES, Particles, StepSettings, step_log
 from .variants import VARIANTS, resolve_variant
 
 VERSION = "0.1.0"
 _SURFACE_MODES = {"rho0": 0, "interior-mean": 1, "summation": 2}
 _GRAD_MODES = {"m4": 0, "thomas-couchman": 1}
-_CAP_MODES = {"layer": 0, "kernel-gradient": 1, "surface-energy": 2}
+_CAP_MODES = {"layer": MODE_LAYER, "kernel-gradient": MODE_KERNEL_GRADIENT, "surface-energy": MODE_SURFACE_ENERGY}
 _CHAIN_ENDS = {"pull": END_PULL, "free": END_FREE, "neutral": END_NEUTRAL}
+#: forward Euler's viscous stability limit dt <= 0.125 h_k^2 / nu (Morris et al. 1997)
+VISCOUS_EULER_LIMIT = 0.125
 
 _STATUS_TEXT = {
     stepper.STATUS_NONFINITE: "non-finite position or velocity",
@@ -60,7 +65,9 @@ class ISPHNumba(Backend):
         "compression_rate_limit": (None, "under-dense particles may not be compressed beyond the tolerance per step (true/false)"),
         "correction_alpha": (1.0, "fictitious step dt* = alpha h_k / c (stable up to ~1.5 with support 2h)"),
         "max_correction_iterations": (500, "iteration cap; reaching it stops the run with a diagnostic"),
-        "time_integrator": ("jameson-rk4", "explicit terms: 'jameson-rk4' (seed) or 'euler'"),
+        "time_integrator": (None, "explicit terms: 'jameson-rk4' (the seed's four stages), 'euler' (one stage) "
+                            "or 'auto' (Euler where dt is inside Euler's viscous limit 0.125 h_k^2/nu, four stages "
+                            "where it is not)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings"),
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
@@ -97,7 +104,7 @@ class ISPHNumba(Backend):
         opts.update(resolve_variant(given))
         _check_choice(opts, "correction", ("one-sided", "two-sided"))
         _check_choice(opts, "surface_density", tuple(_SURFACE_MODES))
-        _check_choice(opts, "time_integrator", ("jameson-rk4", "euler"))
+        _check_choice(opts, "time_integrator", ("auto", "jameson-rk4", "euler"))
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
@@ -148,92 +155,89 @@ class ISPHNumba(Backend):
         heat = "heat_conduction" in scene.physics
         if heat and thermal.is_static(scene):
             return thermal.run_static(scene, opts, hk, progress)
+        clock = PhaseClock()
 
         # particle state, sorted by cell for memory locality; `order` maps back
         order = cell_order(np.ascontiguousarray(scene.position, dtype=np.float64), 2.0 * hk + skin)
-        pos = np.ascontiguousarray(scene.position[order], dtype=np.float64)
-        vel = np.ascontiguousarray(scene.velocity[order], dtype=np.float64)
-        mass = np.ascontiguousarray(scene.mass[order], dtype=np.float64)
+        inv = np.empty_like(order)
+        inv[order] = np.arange(len(order))
         kind = np.ascontiguousarray(scene.kind[order], dtype=np.int8)
         mat = scene.material[order]
         rho0 = np.array([scene.materials[m].density for m in mat], dtype=np.float64)
         nu = np.array([scene.materials[m].kinematic_viscosity for m in mat], dtype=np.float64)
         viscous = "viscosity" in scene.physics
-        mu = rho0 * nu if viscous else np.zeros_like(rho0)
-        rho = rho0.copy()
-        pressure = np.zeros(len(pos))
-        surf = np.zeros(len(pos), dtype=np.int8)
+        n = len(order)
+        parts = Particles(
+            pos=np.ascontiguousarray(scene.position[order], dtype=np.float64),
+            vel=np.ascontiguousarray(scene.velocity[order], dtype=np.float64),
+            mass=np.ascontiguousarray(scene.mass[order], dtype=np.float64),
+            kind=kind, rho0=rho0, mu=rho0 * nu if viscous else np.zeros_like(rho0), rho=rho0.copy(),
+            deficit=np.zeros(n), pressure=np.zeros(n), surf=np.zeros(n, dtype=np.int8))
+        pos, vel, rho, pressure, surf = parts.pos, parts.vel, parts.rho, parts.pressure, parts.surf
         gx, gy = scene.gravity if "gravity" in scene.physics else (0.0, 0.0)
-        bounds = np.array(scene.bounds, dtype=np.float64)
-        faces = np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6)
         alpha = float(opts["correction_alpha"])
         av_alpha = float(opts["artificial_viscosity"])
         av_c = alpha * hk / (math.sqrt(2.0) * dt)   # sound speed of one correction pass per step
-        # surface tension (only allocated and computed when the case asks for it)
-        tension = "surface_tension" in scene.physics
-        balance = tension and opts["capillary_net_force"] == "remove"
-        cap_mode = _CAP_MODES[opts["capillary_force"]] if tension else 0
-        if tension:
-            missing = sorted({scene.materials[m].name for m in set(mat.tolist())
-                              if scene.materials[m].surface_tension is None})
-            if missing:
-                raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
-                                         f"{', '.join(missing)} (materials.toml key surface_tension)")
-            gamma = np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
-            n_st = len(pos)
-        else:
-            gamma = np.zeros(1)
-            n_st = 1
-        st_flags = np.zeros(n_st, dtype=np.int8)
-        st_normal = np.zeros((n_st, 2))
-        kappa = np.zeros(n_st)
-        fit_status = np.zeros(n_st, dtype=np.int64)
-        st_length = np.zeros(n_st)
-        st_acc = np.zeros((n_st, 2))
-        st_side = np.full((n_st, 2), -1, dtype=np.int64)
-        fit_radius = float(opts["curvature_fit_radius"]) * d
-        inv = np.empty_like(order)
-        inv[order] = np.arange(len(order))
-
-        start, index = build_neighbour_list(pos, kind, 2.0 * hk + skin)
-        pos_ref = pos.copy()
-        deficit = np.zeros(len(pos))
-        use_deficit = bool(opts["deficit_compensation"])
-        if use_deficit:
+        nu_art = av_alpha * av_c * hk / 8.0        # the artificial viscosity's kinematic viscosity [m2 s-1]
+        nu_max = float(nu.max()) if viscous else 0.0
+        rk4 = _use_rk4(opts["time_integrator"], dt, hk, nu_max + nu_art)
+        surface_on = "free_surface" in scene.physics
+        settings = StepSettings(
+            dt=dt, gx=float(gx), gy=float(gy), gravity_ramp=ramp, hk=hk, skin=skin,
+            bounds=np.array(scene.bounds, dtype=np.float64), viscous=viscous, rk4=rk4,
+            av_alpha=av_alpha, av_c=av_c, alpha=alpha, tol=tol,
+            min_iterations=int(opts["min_correction_iterations"]),
+            max_iterations=int(opts["max_correction_iterations"]),
+            one_sided=opts["correction"] == "one-sided",
+            # without the free_surface module nothing is detected: no surface density
+            # substitution (surface_mode 2) and no is_surface output
+            surface_mode=_SURFACE_MODES[opts["surface_density"]] if surface_on else 2,
+            use_deficit=bool(opts["deficit_compensation"]), surface_threshold=thr,
+            grad_mode=_GRAD_MODES[opts["pressure_kernel_gradient"]],
+            wall_gravity=bool(opts["wall_pressure_gravity"]), rate_limit=bool(opts["compression_rate_limit"]),
+            faces=np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6),
+            clearance=float(opts["wall_clearance"]) * d, wall_depth=float(num.get("wall_layers", 4)) * d)
+        cap = self._capillary(scene, opts, mat, n, thr, d)
+        nl = build_list(pos, kind, 2.0 * hk + skin)
+        if settings.use_deficit:
             rho_sum = rho0.copy()
-            summation_density(pos, mass, kind, start, index, hk, rho_sum)
-            deficit = np.where(kind == FLUID, np.maximum(rho0 - rho_sum, 0.0), 0.0)
+            summation_density(pos, parts.mass, nl.fluid, nl.start, nl.index, hk, rho_sum)
+            parts.deficit[:] = np.where(kind == FLUID, np.maximum(rho0 - rho_sum, 0.0), 0.0)
 
         out_steps = sorted({int(round(float(x) / dt)) for x in scene.output_times})
-        n_steps_est = out_steps[-1] + 1
-        diag = {k: np.zeros(n_steps_est) for k in ("time", "dt", "iter", "err", "ke", "vmax", "guard")}
-        # without the free_surface module nothing is detected: no surface density
-        # substitution (surface_mode 2) and no is_surface output
-        surface_on = "free_surface" in scene.physics
+        log = step_log(out_steps[-1] + 1)
         frame_vars = (("x", "y", "u", "v", "p", "rho") + (("is_surface",) if surface_on else ())
-                      + (("curvature",) if tension else ()))
+                      + (("curvature",) if cap.on else ()))
         frames: dict[str, list] = {k: [] for k in frame_vars}
-        heat_model = thermal.Thermal(scene, order, pos, kind, mass, rho, hk, opts) if heat else None
+        heat_model = thermal.Thermal(scene, order, pos, kind, parts.mass, rho, hk, opts) if heat else None
         if heat_model is not None:
             frames.update(temperature=[], liquid_fraction=[])
         frame_times: list[float] = []
-        wall_p = np.zeros(len(pos))
-        smooth_p = np.zeros(len(pos))
+        wall_p = np.zeros(n)
         average_p = opts["pressure_output"] == "kernel-average"
+        offset = np.zeros(n)
+        ones = np.ones(n)
 
-        surface_mode = _SURFACE_MODES[opts["surface_density"]] if surface_on else 2
-        offset = np.zeros(len(pos))
-        ones = np.ones(len(pos))
-
-        def take_frame(t):
+        def frame_fields(t, nl):
+            """The frame's pressure (walls extrapolated, optionally kernel-averaged), surface
+            flags and curvature at the current state (into wall_p, surf, cap.kappa)."""
             gf = stepper.gravity_factor(t, ramp)
-            extrapolate_wall_pressure(pos, kind, pressure, rho, ones, start, index, hk, gf * gx, gf * gy, wall_p)
+            walls = all_rows(kind, WALL)       # every wall row: those with no fluid neighbour get 0
+            wall_p[:] = pressure
+            extrapolate_wall_pressure(pos, pressure, rho, ones, walls, nl.start, nl.index, hk, gf * gx, gf * gy,
+                                      wall_p)
             if average_p:
-                shepard_average(pos, mass, rho, kind, wall_p, start, index, hk, smooth_p)
+                smooth_p = wall_p.copy()
+                shepard_average(pos, parts.mass, rho, wall_p, nl.fluid, nl.start, nl.index, hk, smooth_p)
                 wall_p[:] = smooth_p
-            if surface_on and surface_mode == 2:   # flags not kept up to date by the step loop
-                centroid_offset(pos, kind, start, index, hk, offset)
+            if surface_on and settings.surface_mode == 2:   # flags not kept up to date by the step loop
+                centroid_offset(pos, nl.fluid, nl.start, nl.index, hk, offset)
                 flag_surface(offset, kind, thr, surf)
+            if cap.on and cap.mode == MODE_SURFACE_ENERGY:   # the step loop needs no fit for this force
+                fit_frame_curvature(pos, kind, nl, hk, cap)
+
+        def take_frame(t, nl):
+            frame_fields(t, nl)
             frame_times.append(t)
             frames["x"].append(pos[inv, 0].copy())
             frames["y"].append(pos[inv, 1].copy())
@@ -243,101 +247,116 @@ class ISPHNumba(Backend):
             frames["rho"].append(rho[inv].copy())
             if surface_on:
                 frames["is_surface"].append(surf[inv].astype(np.int8))
-            if tension:
-                if cap_mode == 2:   # the step loop needs no fit for this force: fit the frame's surface here
-                    surface_curvature_field(pos, kind, start, index, hk, thr, fit_radius, int(opts["curvature_smoothing"]),
-                                            st_flags, st_normal, kappa, fit_status, st_length)
-                frames["curvature"].append(kappa[inv].copy())
+            if cap.on:
+                frames["curvature"].append(cap.kappa[inv].copy())
             if heat_model is not None:
                 for key, val in heat_model.frame(inv).items():
                     frames[key].append(val)
 
+        def advance(k, k_out, nl):
+            return stepper.advance(parts, nl, settings, cap, log, k, k_out)
+
+        # compile (or load from the cache) before the clock starts: no steps are taken
+        with clock.phase("compilation"):
+            advance(0, 0, nl)
+            frame_fields(0.0, nl)
+            if heat_model is not None:
+                heat_model.compile(pos, kind, skin)
         k = 0
         rebuilds = 0
         wall0 = time.perf_counter()
-        if out_steps[0] == 0:
-            take_frame(0.0)
-            out_steps = out_steps[1:]
+        with clock.phase("output"):
+            if out_steps[0] == 0:
+                take_frame(0.0, nl)
+                out_steps = out_steps[1:]
         status = stepper.STATUS_OK
-
-        def advance(k, k_out, start, index):
-            return stepper.advance(
-                pos, vel, mass, kind, rho0, mu, rho, deficit, pressure, surf, pos_ref, start, index,
-                k, k_out, dt, gx, gy, ramp, hk, skin, alpha, tol,
-                int(opts["min_correction_iterations"]), int(opts["max_correction_iterations"]),
-                opts["correction"] == "one-sided", surface_mode, use_deficit,
-                thr, 1 if opts["time_integrator"] == "jameson-rk4" else 0, av_alpha, av_c, viscous,
-                _GRAD_MODES[opts["pressure_kernel_gradient"]],
-                bool(opts["wall_pressure_gravity"]), bool(opts["compression_rate_limit"]),
-                faces, float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d,
-                bounds, diag["time"], diag["dt"], diag["iter"], diag["err"], diag["ke"], diag["vmax"],
-                diag["guard"], tension, gamma, thr, fit_radius, int(opts["curvature_smoothing"]),
-                balance, cap_mode, st_flags, st_normal, kappa, fit_status, st_length, st_acc,
-                st_side, _CHAIN_ENDS[opts["capillary_chain_ends"]], opts["capillary_wall_normal"] == "support")
-
         for k_out in out_steps:
             if heat_model is None:
-                status, k, start, index, nr = advance(k, k_out, start, index)
+                status, k, nl, nr = advance(k, k_out, nl)
             else:   # one flow step, then one thermal step (seed Fig. 1)
-                status, k, start, index, nr = heat_model.advance_coupled(
-                    advance, k, k_out, start, index, dt, pos, vel, kind, pos_ref, 2.0 * hk + skin)
+                status, k, nl, nr = heat_model.advance_coupled(advance, k, k_out, nl, dt, pos, vel, kind, clock, skin)
             rebuilds += nr
             t = k * dt
-            take_frame(t)
+            with clock.phase("output"):
+                take_frame(t, nl)
             if progress is not None:
-                progress(t, scene.end_time, f"{k} steps, {np.mean(diag['iter'][:k]):.2f} corr. it/step")
+                progress(t, scene.end_time, f"{k} steps, {np.mean(log.iterations[:k]):.2f} corr. it/step")
             if status != stepper.STATUS_OK:
                 break
         wall_time = time.perf_counter() - wall0
-        out = self._output(frame_times, frames, diag, k)
+        clock.add_compiled(PHASES, log.phase_ns)
+        out = self._output(frame_times, frames, log, k)
         if heat_model is not None:
             out.diagnostics.update(heat_model.diagnostics(k))
             out.info.update(heat_model.info(dt))
-        n = len(pos)
         nfluid = int(np.count_nonzero(kind == FLUID))
-        vmax_run = float(diag["vmax"][:k].max()) if k else 0.0
-        limits = _dt_limits(hk, nu.max() if viscous else 0.0, math.hypot(gx, gy), vmax_run,
-                            av_alpha * av_c * hk / 8.0)
-        if tension:
-            limits["capillary"] = min(capillary_dt_limit(r, g_, hk) for r, g_ in set(zip(rho0.tolist(), gamma.tolist())))
+        vmax_run = float(log.max_speed[:k].max()) if k else 0.0
+        limits = _dt_limits(hk, nu_max, math.hypot(gx, gy), vmax_run, nu_art)
+        if cap.on:
+            limits["capillary"] = min(capillary_dt_limit(r, g_, hk)
+                                      for r, g_ in set(zip(rho0.tolist(), cap.gamma.tolist())))
         binding = min(limits, key=limits.get)
         out.info.update({
             "steps": k,
             "solver_wall_time_s": wall_time,
             "particle_steps_per_s": n * k / wall_time if wall_time > 0 else float("nan"),
             "fluid_particle_steps_per_s": nfluid * k / wall_time if wall_time > 0 else float("nan"),
-            "mean_correction_iterations": float(np.mean(diag["iter"][:k])) if k else 0.0,
-            "max_correction_iterations": int(diag["iter"][:k].max()) if k else 0,
+            "mean_correction_iterations": float(np.mean(log.iterations[:k])) if k else 0.0,
+            "max_correction_iterations": int(log.iterations[:k].max()) if k else 0,
             "neighbour_rebuilds": rebuilds,
-            "wall_guard_moves_total": int(diag["guard"][:k].sum()),
+            "wall_guard_moves_total": int(log.guard_moves[:k].sum()),
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
+            "explicit_integrator": "jameson-rk4" if rk4 else "euler",
+            "viscous_number": dt * (nu_max + nu_art) / hk ** 2,
+            "artificial_viscosity_m2_s": nu_art,
+            "artificial_to_physical_viscosity": nu_art / nu_max if nu_max > 0 else float("inf") if nu_art > 0 else 0.0,
             "max_cfl_number": vmax_run * dt / hk,
             "binding_dt_criterion": binding,
             "dt_criteria_broken": ", ".join(f"{key} ({val:.3g} s)" for key, val in limits.items() if val < dt) or "none",
             **{f"dt_limit_{key}_s": val for key, val in limits.items()},
+            **clock.info(wall_time),
             **{f"option_{key}": (val if not isinstance(val, bool) else int(val)) for key, val in opts.items()},
         })
         if status != stepper.STATUS_OK:
             raise SimulationBlowUp(
                 f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
-                f"max density error {diag['err'][k - 1]:.3g}, tolerance {tol:g}, "
-                f"{int(diag['iter'][k - 1])} iterations)", partial=out, time=t)
+                f"max density error {log.max_error[k - 1]:.3g}, tolerance {tol:g}, "
+                f"{int(log.iterations[k - 1])} iterations)", partial=out, time=t)
         return out
 
     @staticmethod
-    def _output(frame_times, frames, diag, k) -> RunOutput:
+    def _capillary(scene, opts, mat, n, thr, d) -> Capillary:
+        """The surface-tension work space (idle when the case has no surface tension)."""
+        on = "surface_tension" in scene.physics
+        gamma = None
+        if on:
+            missing = sorted({scene.materials[m].name for m in set(mat.tolist())
+                              if scene.materials[m].surface_tension is None})
+            if missing:
+                raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
+                                         f"{', '.join(missing)} (materials.toml key surface_tension)")
+            gamma = np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
+        return capillary_work(on, n, gamma, mode=_CAP_MODES[opts["capillary_force"]], threshold=thr,
+                              fit_radius=float(opts["curvature_fit_radius"]) * d,
+                              smoothing=int(opts["curvature_smoothing"]),
+                              balance=opts["capillary_net_force"] == "remove",
+                              chain_ends=_CHAIN_ENDS[opts["capillary_chain_ends"]],
+                              support_normal=opts["capillary_wall_normal"] == "support")
+
+    @staticmethod
+    def _output(frame_times, frames, log, k) -> RunOutput:
         return RunOutput(
             frame_times=np.array(frame_times),
             frames={key: np.array(val) for key, val in frames.items()},
-            step_times=diag["time"][:k].copy(),
+            step_times=log.time[:k].copy(),
             diagnostics={
-                "dt": diag["dt"][:k].copy(),
-                "correction_iterations": diag["iter"][:k].copy(),
-                "max_density_error": diag["err"][:k].copy(),
-                "kinetic_energy": diag["ke"][:k].copy(),
-                "max_speed": diag["vmax"][:k].copy(),
-                "wall_guard_moves": diag["guard"][:k].copy(),
+                "dt": log.dt[:k].copy(),
+                "correction_iterations": log.iterations[:k].copy(),
+                "max_density_error": log.max_error[:k].copy(),
+                "kinetic_energy": log.kinetic_energy[:k].copy(),
+                "max_speed": log.max_speed[:k].copy(),
+                "wall_guard_moves": log.guard_moves[:k].copy(),
             },
         )
 
@@ -353,6 +372,15 @@ def _dt_limits(hk, nu_max, g, vmax, nu_art) -> dict[str, float]:
     inf = float("inf")
     return {
         "cfl": 0.25 * hk / vmax if vmax > 0 else inf,
-        "viscous": 0.125 * hk * hk / (nu_max + nu_art) if (nu_max + nu_art) > 0 else inf,
+        "viscous": VISCOUS_EULER_LIMIT * hk * hk / (nu_max + nu_art) if (nu_max + nu_art) > 0 else inf,
         "force": 0.25 * math.sqrt(hk / g) if g > 0 else inf,
     }
+
+
+def _use_rk4(choice: str, dt: float, hk: float, nu: float) -> bool:
+    """The explicit terms' integrator: 'jameson-rk4' (the seed's four stages), 'euler' (one
+    stage), or 'auto': Euler where dt is inside its viscous limit 0.125 h_k^2 / nu
+    (physical plus artificial viscosity), the four stages only where that limit binds."""
+    if choice == "auto":
+        return nu > 0.0 and dt > VISCOUS_EULER_LIMIT * hk * hk / nu
+    return choice == "jameson-rk4"

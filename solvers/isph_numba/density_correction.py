@@ -66,35 +66,38 @@ Options (see the backend's documentation for measured effects):
 Returns the number of iterations done, the final max error and whether the
 loop converged; the caller stops the run when it did not.
 """
-import numpy as np
 from numba import njit, prange
 
 from ..common.density import summation_density
 from ..common.pressure_gradient import pressure_acceleration
 from ..common.walls import extrapolate_wall_pressure
-from ..interface import FLUID
+
+
+@njit(cache=True)
+def _interior_mean_ratio(rho, rho0, deficit, surf, fluid):
+    """Mean of (rho + deficit) / rho0 over the non-surface fluid rows (1 if there are none)."""
+    s = 0.0
+    c = 0
+    for a in range(fluid.shape[0]):
+        i = fluid[a]
+        if surf[i] == 0:
+            s += (rho[i] + deficit[i]) / rho0[i]
+            c += 1
+    return s / c if c > 0 else 1.0
 
 
 @njit(cache=True, parallel=True)
-def _errors(rho, rho0, target, deficit, kind, surf, surface_mode, one_sided, err):
-    """Relative density error e of fluid rows; returns max |e| over non-surface fluid.
+def _errors(rho, rho0, target, deficit, surf, surface_mode, mean_ratio, one_sided, fluid, err, pr2):
+    """Relative density error e of the fluid rows into ``err``, and the correction's
+    pressure over density squared, rho0 e / rho^2, into ``pr2``; returns max |e| over
+    non-surface fluid.
 
     ``rho`` holds summation densities on entry; on exit the constraint density
     (summation + ``deficit``, surface substitution applied).
     """
-    n = rho.shape[0]
-    # mean interior density (for surface_mode == 1)
-    s = 0.0
-    c = 0
-    for i in range(n):
-        if kind[i] == FLUID and surf[i] == 0:
-            s += (rho[i] + deficit[i]) / rho0[i]
-            c += 1
-    mean_ratio = s / c if c > 0 else 1.0
-    for i in prange(n):
-        if kind[i] != FLUID:
-            err[i] = 0.0
-            continue
+    emax = 0.0
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
         rho[i] += deficit[i]
         if surf[i] != 0 and surface_mode != 2:
             rho[i] = rho0[i] * (mean_ratio if surface_mode == 1 else 1.0)
@@ -102,60 +105,74 @@ def _errors(rho, rho0, target, deficit, kind, surf, surface_mode, one_sided, err
         if one_sided and e < 0.0:
             e = 0.0
         err[i] = e
-    # max |e| over non-surface fluid (serial: no per-call allocation)
-    emax = 0.0
-    for i in range(n):
-        if kind[i] == FLUID and surf[i] == 0:
-            emax = max(emax, abs(err[i]))
+        pr2[i] = rho0[i] * e / (rho[i] * rho[i])
+        if surf[i] == 0:
+            emax = max(emax, abs(e))
     return emax
 
 
 @njit(cache=True, parallel=True)
-def _displace(pos, kind, acc, coef, rho0, err, pressure, pcoef):
-    for i in prange(pos.shape[0]):
-        if kind[i] == FLUID:
-            pos[i, 0] += coef * acc[i, 0]
-            pos[i, 1] += coef * acc[i, 1]
-            pressure[i] += pcoef * rho0[i] * err[i]
+def _wall_pressure(werr, rho0, rho, one_sided, walls, pr2):
+    """The walls' rho0 e / rho^2 from their extrapolated error."""
+    for a in prange(walls.shape[0]):
+        i = walls[a]
+        e = werr[i]
+        if one_sided and e < 0.0:
+            e = 0.0
+        pr2[i] = rho0[i] * e / (rho[i] * rho[i])
 
 
 @njit(cache=True, parallel=True)
-def relax_deficit(rho_sum, rho0, kind, tol, deficit):
+def _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid):
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
+        pos[i, 0] += coef * acc[i, 0]
+        pos[i, 1] += coef * acc[i, 1]
+        pressure[i] += pcoef * rho0[i] * err[i]
+
+
+@njit(cache=True, parallel=True)
+def relax_deficit(rho_sum, rho0, fluid, tol, deficit):
     """Kernel-deficit compensation, after a step: the stored deficit of a particle
     never exceeds what it lacks of rho0 (1 + tol), so it fades once the
     particle's kernel fills, but not while the particle only breathes within the
     tolerance (``rho_sum`` are summation densities, without the deficit)."""
-    for i in prange(rho_sum.shape[0]):
-        if kind[i] == FLUID:
-            deficit[i] = min(deficit[i], max(rho0[i] * (1.0 + tol) - rho_sum[i], 0.0))
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
+        deficit[i] = min(deficit[i], max(rho0[i] * (1.0 + tol) - rho_sum[i], 0.0))
 
 
 @njit(cache=True)
-def correct_density(pos, mass, kind, rho0, rho, deficit, surf, start, index, hk, alpha, dt,
+def correct_density(pos, mass, rho0, rho, deficit, surf, nl, hk, alpha, dt,
                     tol, min_iterations, max_iterations, one_sided, surface_mode,
-                    grad_mode, gx, gy, rate_limit, target, err, werr, pe, acc, pressure):
+                    grad_mode, gx, gy, rate_limit, target, err, werr, pr2, acc, pressure):
     """Run the correction loop in place on ``pos``; accumulate ``pressure`` [Pa].
 
-    ``err``, ``werr``, ``pe`` (N,) and ``acc`` (N, 2) are work arrays.
+    ``nl`` is the neighbour list (``common.neighbours.NeighbourList``: its fluid rows
+    are corrected, its wall rows take the extrapolated error); ``err``, ``werr``,
+    ``pr2``, ``target`` (N,) and ``acc`` (N, 2) are work arrays.
     Wall rows of ``rho`` must hold the wall's reference density.
     ``grad_mode``: 0 = M4 kernel gradient, 1 = Thomas-Couchman; (gx, gy): the
     gravity of the step for the walls' hydrostatic term (0, 0 = plain kernel mean);
     ``rate_limit``: the target density of a fluid particle below rho0 is its density
-    at the end of the previous step (held in ``rho`` on entry), see the module notes;
-    ``target`` (N,) is a work array.
+    at the end of the previous step (held in ``rho`` on entry), see the module notes.
     """
+    start = nl.start
+    index = nl.index
+    fluid = nl.fluid
+    walls = nl.walls
     coef = 0.5 * alpha * alpha * hk * hk
     pcoef = coef / (dt * dt)
-    n = pos.shape[0]
-    for i in range(n):
-        if kind[i] == FLUID:
-            pressure[i] = 0.0
-            target[i] = min(rho0[i], rho[i]) if rate_limit else rho0[i]
+    for a in range(fluid.shape[0]):
+        i = fluid[a]
+        pressure[i] = 0.0
+        target[i] = min(rho0[i], rho[i]) if rate_limit else rho0[i]
     it = 0
     emax = 0.0
     while True:
-        summation_density(pos, mass, kind, start, index, hk, rho)
-        emax = _errors(rho, rho0, target, deficit, kind, surf, surface_mode, one_sided, err)
+        summation_density(pos, mass, fluid, start, index, hk, rho)
+        mean_ratio = _interior_mean_ratio(rho, rho0, deficit, surf, fluid) if surface_mode == 1 else 1.0
+        emax = _errors(rho, rho0, target, deficit, surf, surface_mode, mean_ratio, one_sided, fluid, err, pr2)
         if (emax <= tol and it >= min_iterations) or it >= max_iterations:
             break
         # walls: the kernel mean of the neighbouring fluid errors plus, when (gx, gy) != 0,
@@ -165,14 +182,10 @@ def correct_density(pos, mass, kind, rho0, rho, deficit, surf, start, index, hk,
         # first pass only (once per step).  One-sided: a wall never pulls (no tension),
         # also where the term is negative (walls above the fluid).
         gs = 1.0 / pcoef if it == 0 else 0.0
-        extrapolate_wall_pressure(pos, kind, err, rho, rho0, start, index, hk, gx * gs, gy * gs, werr)
-        for i in range(n):
-            e = werr[i]
-            if one_sided and e < 0.0:
-                e = 0.0
-            pe[i] = rho0[i] * e
-        pressure_acceleration(pos, mass, kind, pe, rho, start, index, hk, grad_mode, acc)
-        _displace(pos, kind, acc, coef, rho0, err, pressure, pcoef)
+        extrapolate_wall_pressure(pos, err, rho, rho0, walls, start, index, hk, gx * gs, gy * gs, werr)
+        _wall_pressure(werr, rho0, rho, one_sided, walls, pr2)
+        pressure_acceleration(pos, mass, pr2, fluid, start, index, hk, grad_mode, acc)
+        _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid)
         it += 1
     converged = emax <= tol
     return it, emax, converged

@@ -74,7 +74,7 @@ from numba import njit
 
 from ..common.enthalpy import enthalpies, pack_properties, update_state
 from ..common.heat_conduction import FORM_KIRCHHOFF, FORMS, conduction_rate, kirchhoff
-from ..common.neighbours import build_neighbour_list
+from ..common.neighbours import build_list, build_neighbour_list, refresh
 from ..interface import FLUID, WALL, RunOutput, Scene
 
 THERMAL_ONLY_PHYSICS = frozenset({"heat_conduction", "solidification"})
@@ -232,7 +232,7 @@ def _mixture(f, conducting, k_s, k_l, props, k, c):
 
 @njit(cache=True)
 def advance_enthalpy(n_steps, dt, pos, mass, rho, kind, conducting, src, level, wall_fixed, wall_T, mode, active,
-                     props, k_s, k_l, law, prow, phi, h, T, f, k, c, start, index, hk, form, q, qf, qn, acc):
+                     props, k_s, k_l, law, prow, phi, h, T, f, k, c, rows, start, index, hk, form, q, qf, qn, acc):
     """``n_steps`` forward-Euler steps of h; ``acc`` = [E, Q_fixed, Q_insulated]
     (E recomputed at the end, Q accumulated)."""
     n = pos.shape[0]
@@ -241,7 +241,7 @@ def advance_enthalpy(n_steps, dt, pos, mass, rho, kind, conducting, src, level, 
         _wall_temperatures(T, k, c, law, prow, kind, conducting, src, level, wall_fixed, wall_T, mode, active)
         if form == FORM_KIRCHHOFF:
             _potentials(T, law, prow, k_s, k_l, props, phi)
-        conduction_rate(pos, mass, rho, k, c, T, conducting, active, wall_fixed, start, index, hk, form,
+        conduction_rate(pos, mass, rho, k, c, T, conducting, active, wall_fixed, rows, start, index, hk, form,
                         law, phi, k_s, k_l, props, q, qf, qn)
         sf = 0.0
         sn = 0.0
@@ -315,27 +315,43 @@ class Thermal:
         k_max = np.maximum(k_s, k_l)[cond]
         self.dt_limit = float(opts["thermal_dt_factor"]) * hk * hk * float(np.min(rho[cond] * c_min / k_max))
         self.series = {name: [] for name in DIAGNOSTICS}
+        self.nl = None
 
     def substeps(self, dt: float) -> int:
         return max(1, math.ceil(dt / self.dt_limit * (1 - 1e-12)))
 
-    def thermal_list(self, pos, kind):
-        """Neighbour list for conduction: conducting rows list every neighbour, walls
-        only conducting ones (frozen particles are conducting even when rigid)."""
-        tk = np.where(self.conducting.astype(bool), FLUID, WALL).astype(np.int8)
-        return build_neighbour_list(pos, tk, 2.0 * self.hk)
+    def thermal_list(self, pos, skin=0.0):
+        """Neighbour list for conduction (``common.neighbours.NeighbourList``, radius
+        2 h_k + ``skin``): conducting rows list every neighbour, walls only conducting
+        ones (frozen particles are conducting even when rigid).  Its fluid rows are the
+        conducting rows."""
+        return build_list(pos, self.thermal_kind(), 2.0 * self.hk + skin)
 
-    def step(self, dt, pos, kind, start, index, moving=False):
+    def thermal_kind(self):
+        return np.where(self.conducting.astype(bool), FLUID, WALL).astype(np.int8)
+
+    def step(self, dt, pos, kind, nl, moving=False):
         """Advance h over dt (in sub-steps if the limit needs it) and record diagnostics."""
         n_sub = self.substeps(dt)
         if moving:
             # wall rows do not move, so their mirror points stay; the particles at them change
             self.src = _nearest_sources(pos, self.conducting, self.mirror, 0.5 * self.d)
-        advance_enthalpy(n_sub, dt / n_sub, pos, self.mass, self.rho, kind, self.conducting, self.src, self.level,
-                         self.wall_fixed, self.wall_T, self.mode, self.active, self.props, self.k_s, self.k_l,
-                         self.law, self.prow, self.phi, self.h, self.T, self.f, self.k, self.c, start, index, self.hk, self.form,
-                         self.q, self.qf, self.qn, self.acc)
+        self._advance(n_sub, dt / n_sub, pos, kind, nl)
         self.record(n_sub)
+
+    def _advance(self, n_sub, dt, pos, kind, nl):
+        advance_enthalpy(n_sub, dt, pos, self.mass, self.rho, kind, self.conducting, self.src, self.level,
+                         self.wall_fixed, self.wall_T, self.mode, self.active, self.props, self.k_s, self.k_l,
+                         self.law, self.prow, self.phi, self.h, self.T, self.f, self.k, self.c, nl.fluid, nl.start,
+                         nl.index, self.hk, self.form, self.q, self.qf, self.qn, self.acc)
+
+    def compile(self, pos, kind, skin):
+        """Compile (or load from the cache) the thermal step without taking one."""
+        nl = self.thermal_list(pos, skin)
+        _nearest_sources(pos, self.conducting, self.mirror, 0.5 * self.d)
+        e = self.acc[0]
+        self._advance(0, 0.0, pos, kind, nl)
+        self.acc[0] = e
 
     def record(self, n_sub):
         E, qf, qn = self.acc
@@ -358,25 +374,31 @@ class Thermal:
             out[name] = a[:n_steps] if n_steps is not None else a
         return out
 
-    def advance_coupled(self, advance, k, k_out, start, index, dt, pos, vel, kind, pos_ref, radius):
-        """Moving scenes: flow steps from ``k`` to ``k_out`` through ``advance(k, k + 1,
-        start, index)`` (the backend's compiled step loop), each followed by a thermal
-        step on a conduction list built at the new positions and by the rigid-particle
-        update.  The flow list is rebuilt whenever a particle turned rigid or fluid."""
+    def advance_coupled(self, advance, k, k_out, nl, dt, pos, vel, kind, clock, skin):
+        """Moving scenes: flow steps from ``k`` to ``k_out`` through ``advance(k, k + 1, nl)``
+        (the backend's compiled step loop), each followed by a thermal step on the
+        conduction list (built with ``skin`` and rebuilt, like the flow's, once a
+        conducting particle has moved more than half of it) and by the rigid-particle
+        update.  The flow list is rebuilt whenever a particle turned rigid or fluid.
+        Thermal work is timed as the ``thermal`` phase of ``clock``."""
         rebuilds = 0
         status = 0
+        if self.nl is None:
+            self.nl = self.thermal_list(pos, skin)
+        no_bounds = np.array([-np.inf, np.inf, -np.inf, np.inf])
+        tkind = self.thermal_kind()
         while k < k_out:
-            status, k, start, index, nr = advance(k, k + 1, start, index)
+            status, k, nl, nr = advance(k, k + 1, nl)
             rebuilds += nr
             if status != 0:
                 break
-            t_start, t_index = self.thermal_list(pos, kind)
-            self.step(dt, pos, kind, t_start, t_index, moving=True)
-            if self.update_rigid(kind, vel):
-                start, index = build_neighbour_list(pos, kind, radius)
-                pos_ref[:, :] = pos
-                rebuilds += 1
-        return status, k, start, index, rebuilds
+            with clock.phase("thermal"):
+                _, _, self.nl = refresh(self.nl, pos, tkind, skin, no_bounds)
+                self.step(dt, pos, kind, self.nl, moving=True)
+                if self.update_rigid(kind, vel):
+                    nl = build_list(pos, kind, nl.radius)
+                    rebuilds += 1
+        return status, k, nl, rebuilds
 
     def frame(self, inv) -> dict[str, np.ndarray]:
         cond = self.conducting.astype(bool)
@@ -420,7 +442,7 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
     inv = np.empty_like(order)
     inv[order] = np.arange(len(order))
     th = Thermal(scene, order, pos, kind, mass, rho, hk, opts)
-    start, index = th.thermal_list(pos, kind)
+    nl = th.thermal_list(pos)
     out_steps = sorted({int(round(float(x) / dt)) for x in scene.output_times})
     frames = {k: [] for k in ("x", "y", "u", "v", "p", "rho", "temperature", "liquid_fraction")}
     zeros = np.zeros(len(pos))
@@ -438,6 +460,9 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
 
     n_sub = th.substeps(dt)
     k = 0
+    t0 = time.perf_counter()
+    th.compile(pos, kind, 0.0)           # compile (or load) before the clock starts
+    compile_time = time.perf_counter() - t0
     wall0 = time.perf_counter()
     if out_steps[0] == 0:
         take_frame(0.0)
@@ -445,10 +470,7 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
     for k_out in out_steps:
         # one compiled call per step, so that the diagnostics have one entry a step
         while k < k_out:
-            advance_enthalpy(n_sub, dt / n_sub, pos, mass, rho, kind, th.conducting, th.src, th.level, th.wall_fixed,
-                             th.wall_T, th.mode, th.active, th.props, th.k_s, th.k_l, th.law, th.prow, th.phi,
-                             th.h, th.T, th.f,
-                             th.k, th.c, start, index, hk, th.form, th.q, th.qf, th.qn, th.acc)
+            th._advance(n_sub, dt / n_sub, pos, kind, nl)
             th.record(n_sub)
             k += 1
         take_frame(k * dt)
@@ -461,7 +483,7 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
     info = {"steps": k, "solver_wall_time_s": wall_time, "thermal_only_path": 1, "mean_correction_iterations": 0.0,
             "particle_steps_per_s": n * k / wall_time if wall_time > 0 else float("nan"),
             "neighbour_rebuilds": 0, "kernel_scale_m": hk, "support_radius_m": 2 * hk,
-            "binding_dt_criterion": "thermal", **th.info(dt),
+            "binding_dt_criterion": "thermal", "compile_time_s": compile_time, **th.info(dt),
             **{f"option_{key}": (val if not isinstance(val, bool) else int(val)) for key, val in opts.items()}}
     return RunOutput(frame_times=np.array(frame_times), frames={key: np.array(v) for key, v in frames.items()},
                      step_times=(np.arange(k) + 1) * dt, diagnostics=diag, info=info)

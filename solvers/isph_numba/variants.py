@@ -22,6 +22,8 @@ VARIANTS = {
         "wall_pressure_gravity": False,
         "compression_rate_limit": False,
         "wall_clearance": 0.0,
+        # seed section 2.5: real time advanced by the Jameson-Baker four-stage scheme
+        "time_integrator": "jameson-rk4",
     },
     "default": {
         # compressive-only correction: a free-surface flow carries no tension, and a
@@ -57,6 +59,10 @@ VARIANTS = {
         # 0.25 d to a wall face (it starts 0.5 d off) is put back there; its count is a
         # diagnostic (wall_guard_moves) of how often the kernel wall alone let one through
         "wall_clearance": 0.25,
+        # the explicit terms by forward Euler (one neighbour pass) where dt is inside its
+        # viscous limit, the seed's four stages where it is not: the viscous number
+        # dt nu / h_k^2 of the cases is 0.002-0.04 against Euler's limit 0.125
+        "time_integrator": "auto",
     },
 }
 

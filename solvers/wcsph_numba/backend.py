@@ -72,13 +72,15 @@ import numpy as np
 from ..common.equation_of_state import TAIT_GAMMA, artificial_sound_speed, free_fall_speed
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
-from ..common.neighbours import build_neighbour_list, cell_order
+from ..common.neighbours import build_list, cell_order
+from ..common.phase_clock import PhaseClock
 from ..common.pressure_gradient import lattice_gradient_moment
 from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
                          SimulationBlowUp, check_supported)
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE
-from ..common.surface_tension import capillary_dt_limit
+from ..common.surface_tension import MODE_LAYER, capillary_dt_limit, capillary_work
 from . import stepper
+from .state import PHASES, Particles, StepSettings, grown, step_log
 
 VERSION = "0.1.0"
 _DIFFUSION = {"antuono": stepper.DIFFUSION_ANTUONO, "molteni": stepper.DIFFUSION_MOLTENI,
@@ -218,59 +220,63 @@ class WCSPHNumba(Backend):
         ramp = float(num.get("gravity_ramp_time", 0.0))
         thr = float(num.get("surface_threshold", 0.15)) * d
         c0 = opts["sound_speed_m_s"]
+        clock = PhaseClock()
 
         order = cell_order(np.ascontiguousarray(scene.position, dtype=np.float64), 2.0 * hk + skin)
-        pos = np.ascontiguousarray(scene.position[order], dtype=np.float64)
-        vel = np.ascontiguousarray(scene.velocity[order], dtype=np.float64)
-        mass = np.ascontiguousarray(scene.mass[order], dtype=np.float64)
+        inv = np.empty_like(order)
+        inv[order] = np.arange(len(order))
         kind = np.ascontiguousarray(scene.kind[order], dtype=np.int8)
+        vel = np.ascontiguousarray(scene.velocity[order], dtype=np.float64)
         vel[kind != FLUID] = 0.0
         mat = scene.material[order]
         rho0 = np.array([scene.materials[m].density for m in mat], dtype=np.float64)
         nu = np.array([scene.materials[m].kinematic_viscosity for m in mat], dtype=np.float64)
         viscous = "viscosity" in scene.physics
-        mu = rho0 * nu if viscous else np.zeros_like(rho0)
+        n = len(order)
+        parts = Particles(pos=np.ascontiguousarray(scene.position[order], dtype=np.float64), vel=vel,
+                          mass=np.ascontiguousarray(scene.mass[order], dtype=np.float64), kind=kind, rho0=rho0,
+                          b=rho0 * c0 * c0 / TAIT_GAMMA, mu=rho0 * nu if viscous else np.zeros_like(rho0),
+                          rho=rho0.copy(), p=np.zeros(n))
+        pos, rho, p = parts.pos, parts.rho, parts.p
         nu_max = float(nu[kind == FLUID].max()) if viscous and np.any(kind == FLUID) else 0.0
-        b = rho0 * c0 * c0 / TAIT_GAMMA
-        rho = rho0.copy()
-        p = np.zeros(len(pos))
         gx, gy = scene.gravity if "gravity" in scene.physics else (0.0, 0.0)
-        bounds = np.array(scene.bounds, dtype=np.float64)
-        faces = np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6)
-        inv = np.empty_like(order)
-        inv[order] = np.arange(len(order))
         surface_on = "free_surface" in scene.physics
-
         grad_mode = _GRAD_MODES[opts["pressure_kernel_gradient"]]
         pressure_scale = 1.0 / lattice_gradient_moment(d, hk, grad_mode) if opts["lattice_normalised_gradient"] else 1.0
-        # surface tension (allocated and computed only when the case asks for it)
+        # surface tension (allocated and computed only when the case asks for it): the
+        # fitted Laplace pressure on the outermost layer (common.surface_tension, 'layer')
         tension = "surface_tension" in scene.physics
-        n_st = len(pos) if tension else 1
-        gamma = (np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64) if tension
-                 else np.zeros(1))
-        st_work = (np.zeros(n_st, dtype=np.int8), np.zeros((n_st, 2)), np.zeros(n_st),
-                   np.zeros(n_st, dtype=np.int64), np.zeros(n_st), np.zeros((n_st, 2)))
-        balance = tension and opts["capillary_net_force"] == "remove"
+        gamma = np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64) if tension else None
+        cap = capillary_work(tension, n, gamma, mode=MODE_LAYER, threshold=thr,
+                             fit_radius=float(opts["curvature_fit_radius"]) * d,
+                             smoothing=int(opts["curvature_smoothing"]),
+                             balance=opts["capillary_net_force"] == "remove")
         dt_capillary = (min(capillary_dt_limit(r, g_, hk) for r, g_ in set(zip(rho0.tolist(), gamma.tolist())))
                         if tension else math.inf)
-
-        start, index = build_neighbour_list(pos, kind, 2.0 * hk + skin)
-        pos_ref = pos.copy()
         # diagnostics sized for the run at the CFL step with a flow at the expected speed;
         # grown between output intervals when the run takes more steps
         dt_guess, _ = stepper.stable_dt(hk, c0, 0.0, nu_max, math.hypot(gx, gy), dt_max, dt_capillary)
-        dt_min = 1e-6 * dt_guess
-        capacity = int(scene.end_time / dt_guess * 1.5) + 16
-        diag = {k: np.zeros(capacity) for k in ("time", "dt", "ke", "vmax", "guard", "err")}
-        diag["binding"] = np.zeros(capacity, dtype=np.int8)
+        settings = StepSettings(
+            dt_max=dt_max, dt_min=1e-6 * dt_guess, gx=float(gx), gy=float(gy), gravity_ramp=ramp, hk=hk, skin=skin,
+            c0=c0, nu_max=nu_max, viscous=viscous, diffusion=_DIFFUSION[opts["density_diffusion"]],
+            delta=float(opts["delta"]), grad_mode=grad_mode, pressure_scale=pressure_scale, dt_capillary=dt_capillary,
+            faces=np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6),
+            clearance=float(opts["wall_clearance"]) * d, wall_depth=float(num.get("wall_layers", 4)) * d,
+            bounds=np.array(scene.bounds, dtype=np.float64))
+        nl = build_list(pos, kind, 2.0 * hk + skin)
+        log = step_log(int(scene.end_time / dt_guess * 1.5) + 16)
         names = (["x", "y", "u", "v", "p", "rho"] + (["is_surface"] if surface_on else [])
                  + (["curvature"] if tension else []))
         frames: dict[str, list] = {k: [] for k in names}
         frame_times: list[float] = []
-        offset = np.zeros(len(pos))
-        surf = np.zeros(len(pos), dtype=np.int8)
+        offset = np.zeros(n)
+        surf = np.zeros(n, dtype=np.int8)
 
-        def take_frame(t):
+        def surface_flags(nl):
+            centroid_offset(pos, nl.fluid, nl.start, nl.index, hk, offset)
+            flag_surface(offset, kind, thr, surf)
+
+        def take_frame(t, nl):
             frame_times.append(t)
             frames["x"].append(pos[inv, 0].copy())
             frames["y"].append(pos[inv, 1].copy())
@@ -279,46 +285,42 @@ class WCSPHNumba(Backend):
             frames["p"].append(p[inv].copy())
             frames["rho"].append(rho[inv].copy())
             if surface_on:
-                centroid_offset(pos, kind, start, index, hk, offset)
-                flag_surface(offset, kind, thr, surf)
+                surface_flags(nl)
                 frames["is_surface"].append(surf[inv].astype(np.int8))
             if tension:        # the curvature of the last rates evaluation (the step's midpoint)
-                frames["curvature"].append(st_work[2][inv].copy())
+                frames["curvature"].append(cap.kappa[inv].copy())
 
         out_times = [float(x) for x in scene.output_times]
         t = 0.0
         k = 0
         rebuilds = 0
         status = stepper.STATUS_OK
+        with clock.phase("compilation"):    # compile (or load from the cache): no step is taken
+            stepper.advance(parts, nl, settings, cap, log, 0.0, 0.0, 0)
+            if surface_on:
+                surface_flags(nl)
         wall0 = time.perf_counter()
         if out_times and out_times[0] <= 0.0:
-            take_frame(0.0)
+            with clock.phase("output"):
+                take_frame(0.0, nl)
             out_times = out_times[1:]
         for t_out in out_times:
             while t < t_out and status == stepper.STATUS_OK:
-                if k >= len(diag["time"]) - 1:
-                    for key in diag:
-                        diag[key] = np.concatenate([diag[key], np.zeros_like(diag[key])])
-                status, t, k, start, index, nr = stepper.advance(
-                    pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
-                    t, t_out, k, dt_max, dt_min, gx, gy, ramp, hk, skin, c0, nu_max, viscous,
-                    _DIFFUSION[opts["density_diffusion"]], float(opts["delta"]),
-                    grad_mode, pressure_scale, tension, gamma, balance, thr,
-                    float(opts["curvature_fit_radius"]) * d, int(opts["curvature_smoothing"]), *st_work,
-                    dt_capillary, faces,
-                    float(opts["wall_clearance"]) * d, float(num.get("wall_layers", 4)) * d, bounds,
-                    diag["time"], diag["dt"], diag["binding"], diag["ke"], diag["vmax"], diag["guard"], diag["err"])
+                if k >= len(log.time) - 1:
+                    log = grown(log)
+                status, t, k, nl, nr = stepper.advance(parts, nl, settings, cap, log, t, t_out, k)
                 rebuilds += nr
             if status != stepper.STATUS_OK:
                 break      # the frames so far (all at output times) are the partial result
-            take_frame(t_out)
+            with clock.phase("output"):
+                take_frame(t_out, nl)
             if progress is not None:
-                progress(t, scene.end_time, f"{k} steps, dt {diag['dt'][k - 1]:.3g} s" if k else "")
+                progress(t, scene.end_time, f"{k} steps, dt {log.dt[k - 1]:.3g} s" if k else "")
         wall_time = time.perf_counter() - wall0
-        out = self._output(frame_times, frames, diag, k)
-        n = len(pos)
+        clock.add_compiled(PHASES, log.phase_ns)
+        out = self._output(frame_times, frames, log, k)
         nfluid = int(np.count_nonzero(kind == FLUID))
-        codes = diag["binding"][:k]
+        codes = log.binding[:k]
         share = {name: float(np.mean(codes == i)) if k else 0.0 for i, name in enumerate(stepper.DT_CRITERIA)}
         physical = {name: s for name, s in share.items() if name != "output_time"}
         out.info.update({
@@ -327,39 +329,40 @@ class WCSPHNumba(Backend):
             "particle_steps_per_s": n * k / wall_time if wall_time > 0 else float("nan"),
             "fluid_particle_steps_per_s": nfluid * k / wall_time if wall_time > 0 else float("nan"),
             "neighbour_rebuilds": rebuilds,
-            "wall_guard_moves_total": int(diag["guard"][:k].sum()),
+            "wall_guard_moves_total": int(log.guard_moves[:k].sum()),
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
             "sound_speed_m_s": c0,
             "pressure_force_scale": pressure_scale,
             "speed_scale_m_s": opts["speed_scale_m_s"],
-            "max_mach_number": float(diag["vmax"][:k].max()) / c0 if k else 0.0,
-            "max_density_error": float(diag["err"][:k].max()) if k else 0.0,
-            "mean_dt_s": float(diag["dt"][:k].mean()) if k else float("nan"),
-            "min_dt_s": float(diag["dt"][:k].min()) if k else float("nan"),
+            "max_mach_number": float(log.max_speed[:k].max()) / c0 if k else 0.0,
+            "max_density_error": float(log.max_error[:k].max()) if k else 0.0,
+            "mean_dt_s": float(log.dt[:k].mean()) if k else float("nan"),
+            "min_dt_s": float(log.dt[:k].min()) if k else float("nan"),
             "binding_dt_criterion": max(physical, key=physical.get) if k else "none",
             **{f"dt_binding_share_{name}": s for name, s in share.items()},
+            **clock.info(wall_time),
             **{f"option_{key}": ("none" if val is None else val) for key, val in opts.items()},
         })
         if status != stepper.STATUS_OK:
             raise SimulationBlowUp(
                 f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
-                f"max density error {diag['err'][k - 1] if k else 0.0:.3g}, c0 = {c0:.3g} m/s)",
+                f"max density error {log.max_error[k - 1] if k else 0.0:.3g}, c0 = {c0:.3g} m/s)",
                 partial=out, time=t)
         return out
 
     @staticmethod
-    def _output(frame_times, frames, diag, k) -> RunOutput:
+    def _output(frame_times, frames, log, k) -> RunOutput:
         return RunOutput(
             frame_times=np.array(frame_times),
             frames={key: np.array(val) for key, val in frames.items()},
-            step_times=diag["time"][:k].copy(),
+            step_times=log.time[:k].copy(),
             diagnostics={
-                "dt": diag["dt"][:k].copy(),
-                "max_density_error": diag["err"][:k].copy(),
-                "kinetic_energy": diag["ke"][:k].copy(),
-                "max_speed": diag["vmax"][:k].copy(),
-                "wall_guard_moves": diag["guard"][:k].copy(),
+                "dt": log.dt[:k].copy(),
+                "max_density_error": log.max_error[:k].copy(),
+                "kinetic_energy": log.kinetic_energy[:k].copy(),
+                "max_speed": log.max_speed[:k].copy(),
+                "wall_guard_moves": log.guard_moves[:k].copy(),
             },
         )
 

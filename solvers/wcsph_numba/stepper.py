@@ -26,6 +26,10 @@ shortened so that the loop lands exactly on ``t_end`` (the next output time): a 
 that would overshoot it ends on it, and one that would leave a sliver shorter than a
 step is split into two equal halves.
 
+The pair loops run over the neighbour list's fluid and wall rows
+(``common.neighbours.NeighbourList``); each phase's wall time is summed into
+``StepLog.phase_ns``.
+
 ``advance`` returns a status: 0 reached t_end, 1 non-finite values,
 3 a fluid particle left the domain bounds, 4 the time step collapsed.
 """
@@ -34,15 +38,17 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..common.clock import now_ns
 from ..common.density_diffusion import renormalised_density_gradient
 from ..common.equation_of_state import TAIT_GAMMA, tait_density, tait_pressure
 from ..common.gravity import gravity_factor
-from ..common.neighbours import refresh_neighbour_list
-from ..common.surface_tension import laplace_acceleration, remove_net_force, surface_curvature_field
+from ..common.neighbours import refresh
+from ..common.pressure_gradient import pressure_over_density2
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
+from ..common.surface_tension import capillary_acceleration
 from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces, stop_velocity_into_walls
-from ..interface import FLUID
 from .pair_rates import pair_rates
+from .state import PHASE_NEIGHBOURS, PHASE_RATES, PHASE_SURFACE, PHASE_UPDATE
 
 STATUS_DT_COLLAPSED = 4
 
@@ -50,7 +56,7 @@ C_CFL = 0.25
 C_VISCOUS = 0.125
 C_FORCE = 0.25
 
-#: codes of the criterion that set a step's dt (``d_binding``)
+#: codes of the criterion that set a step's dt (``StepLog.binding``)
 DT_CFL = 0
 DT_VISCOUS = 1
 DT_FORCE = 2
@@ -65,41 +71,43 @@ DIFFUSION_ANTUONO = 2
 
 
 @njit(cache=True)
-def rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gx, gy, viscous,
-          diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, balance,
-          st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_length, st_acc):
-    """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of fluid rows at the state (pos, vel, rho).
+def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, phase):
+    """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of the fluid rows at the state
+    (pos, vel, rho).
 
-    Fills ``p`` (fluid: Tait; walls: extrapolated) and the wall rows of ``rho``
-    (Tait density of the wall pressure).  With ``tension``, adds the Laplace-pressure
-    force of ``common.surface_tension`` on the surface layer: gamma [N/m] per particle,
-    whether to remove the fit's net force (``balance``), the surface threshold and circle-fit radius [m], smoothing passes, and
-    work arrays (flags, normals, curvature, fit status, surface length, acceleration).  Returns max |acc|
-    over fluid rows."""
-    n = pos.shape[0]
-    tait_pressure(rho, rho0, b, kind, TAIT_GAMMA, p)
-    extrapolate_wall_pressure(pos, kind, p, rho, ones, start, index, hk, gx, gy, p)
-    tait_density(p, rho0, b, kind, TAIT_GAMMA, rho)
-    use_gradient = diffusion == DIFFUSION_ANTUONO
+    Fills ``p`` (fluid: Tait; walls: extrapolated), the wall rows of ``rho`` (Tait
+    density of the wall pressure) and ``pr2`` = p / rho^2.  With surface tension on, adds the
+    capillary force of ``common.surface_tension`` (``cap``) on the surface layer.
+    Returns max |acc| over the fluid rows."""
+    pos = parts.pos
+    fluid = nl.fluid
+    walls = nl.walls
+    t0 = now_ns()
+    tait_pressure(parts.rho, parts.rho0, parts.b, fluid, TAIT_GAMMA, parts.p)
+    extrapolate_wall_pressure(pos, parts.p, parts.rho, ones, walls, nl.start, nl.index, s.hk, gx, gy, parts.p)
+    tait_density(parts.p, parts.rho0, parts.b, walls, TAIT_GAMMA, parts.rho)
+    pressure_over_density2(parts.p, parts.rho, fluid, pr2)
+    pressure_over_density2(parts.p, parts.rho, walls, pr2)
+    use_gradient = s.diffusion == DIFFUSION_ANTUONO
     if use_gradient:
-        renormalised_density_gradient(pos, mass, rho, kind, start, index, hk, grad)
-    pair_rates(pos, vel, mass, kind, p, rho, mu, start, index, hk, grad_mode, pressure_scale, viscous,
-               delta * hk * c0 if diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
-    if tension:
-        surface_curvature_field(pos, kind, start, index, hk, st_threshold, fit_radius, smoothing,
-                                st_flags, st_normal, kappa, fit_status, st_length)
-        laplace_acceleration(kind, st_flags, st_normal, kappa, st_length, gamma, mass, st_acc)
-        if balance:
-            remove_net_force(kind, st_flags, mass, st_acc)
+        renormalised_density_gradient(pos, parts.mass, parts.rho, parts.kind, fluid, nl.start, nl.index, s.hk, grad)
+    pair_rates(pos, parts.vel, parts.mass, parts.kind, pr2, parts.rho, parts.mu, fluid, nl.start, nl.index,
+               s.hk, s.grad_mode, s.pressure_scale, s.viscous,
+               s.delta * s.hk * s.c0 if s.diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
+    t1 = now_ns()
+    phase[PHASE_RATES] += t1 - t0
+    if cap.on:
+        capillary_acceleration(pos, parts.kind, parts.mass, parts.rho, nl, s.hk, s.grad_mode, cap)
     amax = 0.0
-    for i in range(n):
-        if kind[i] == FLUID:
-            acc[i, 0] += gx
-            acc[i, 1] += gy
-            if tension:
-                acc[i, 0] += st_acc[i, 0]
-                acc[i, 1] += st_acc[i, 1]
-            amax = max(amax, math.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1]))
+    for a in range(fluid.shape[0]):
+        i = fluid[a]
+        acc[i, 0] += gx
+        acc[i, 1] += gy
+        if cap.on:
+            acc[i, 0] += cap.acc[i, 0]
+            acc[i, 1] += cap.acc[i, 1]
+        amax = max(amax, math.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1]))
+    phase[PHASE_SURFACE] += now_ns() - t1
     return amax
 
 
@@ -128,44 +136,44 @@ def stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary):
 
 
 @njit(cache=True, parallel=True)
-def _predict(pos, vel, rho, acc, drho, pos0, vel0, rho0_step, kind, half):
-    for i in prange(pos.shape[0]):
-        if kind[i] == FLUID:
-            pos0[i, 0] = pos[i, 0]
-            pos0[i, 1] = pos[i, 1]
-            vel0[i, 0] = vel[i, 0]
-            vel0[i, 1] = vel[i, 1]
-            rho0_step[i] = rho[i]
-            pos[i, 0] += half * vel[i, 0]
-            pos[i, 1] += half * vel[i, 1]
-            vel[i, 0] += half * acc[i, 0]
-            vel[i, 1] += half * acc[i, 1]
-            rho[i] += half * drho[i]
+def _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, fluid, half):
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
+        pos0[i, 0] = pos[i, 0]
+        pos0[i, 1] = pos[i, 1]
+        vel0[i, 0] = vel[i, 0]
+        vel0[i, 1] = vel[i, 1]
+        rho_step[i] = rho[i]
+        pos[i, 0] += half * vel[i, 0]
+        pos[i, 1] += half * vel[i, 1]
+        vel[i, 0] += half * acc[i, 0]
+        vel[i, 1] += half * acc[i, 1]
+        rho[i] += half * drho[i]
 
 
 @njit(cache=True, parallel=True)
-def _correct(pos, vel, rho, acc, drho, vel0, rho0_step, kind, dt):
+def _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt):
     """v1 = v0 + dt a',  rho1 = rho0 + dt D',  r1 = r' + dt/2 v1 (``pos`` holds r')."""
-    for i in prange(pos.shape[0]):
-        if kind[i] == FLUID:
-            vel[i, 0] = vel0[i, 0] + dt * acc[i, 0]
-            vel[i, 1] = vel0[i, 1] + dt * acc[i, 1]
-            rho[i] = rho0_step[i] + dt * drho[i]
-            pos[i, 0] += 0.5 * dt * vel[i, 0]
-            pos[i, 1] += 0.5 * dt * vel[i, 1]
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
+        vel[i, 0] = vel0[i, 0] + dt * acc[i, 0]
+        vel[i, 1] = vel0[i, 1] + dt * acc[i, 1]
+        rho[i] = rho_step[i] + dt * drho[i]
+        pos[i, 0] += 0.5 * dt * vel[i, 0]
+        pos[i, 1] += 0.5 * dt * vel[i, 1]
 
 
 @njit(cache=True)
-def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
-            t, t_end, step, dt_max, dt_min, gx, gy, gravity_ramp, hk, skin, c0, nu_max, viscous,
-            diffusion, delta, grad_mode, pressure_scale, tension, gamma, balance, st_threshold, fit_radius, smoothing,
-            st_flags, st_normal, kappa, fit_status, st_length, st_acc, dt_capillary, faces, clearance, wall_depth, bounds,
-            d_time, d_dt, d_binding, d_ke, d_vmax, d_guard, d_err):
+def advance(parts, nl, s, cap, log, t, t_end, step):
     """Advance from time ``t`` (step number ``step``) to ``t_end`` exactly.
 
-    Diagnostics of step k go into d_*[k]; the arrays must be long enough (the caller
-    sizes them from the smallest possible dt and grows them between calls).
-    Returns (status, t, step, start, index, n_rebuilds)."""
+    Diagnostics of step k go into ``log``[k]; its arrays must be long enough (the
+    caller sizes them from the smallest possible dt and grows them between calls).
+    Returns (status, t, step, nl, n_rebuilds)."""
+    pos = parts.pos
+    vel = parts.vel
+    rho = parts.rho
+    kind = parts.kind
     n = pos.shape[0]
     pos0 = np.empty_like(pos)
     pos_guard = np.empty_like(pos)
@@ -175,17 +183,17 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
     grad = np.zeros_like(pos)
     drho = np.zeros(n)
     ones = np.ones(n)
-    support = 2.0 * hk
+    pr2 = np.zeros(n)
+    phase = log.phase_ns
     n_rebuilds = 0
     status = STATUS_OK
     k = step
-    ke, vmax, finite, inside = fluid_stats(pos, vel, mass, kind, bounds)
-    while t < t_end and k < d_time.shape[0]:
-        gf = gravity_factor(t, gravity_ramp)
-        amax = rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-                     viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, balance,
-                     st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_length, st_acc)
-        dt, code = stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary)
+    ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, nl.fluid, s.bounds)
+    while t < t_end and k < log.time.shape[0]:
+        gf = gravity_factor(t, s.gravity_ramp)
+        amax = rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+        t0 = now_ns()
+        dt, code = stable_dt(s.hk, s.c0, vmax, s.nu_max, amax, s.dt_max, s.dt_capillary)
         remaining = t_end - t
         if dt >= remaining * (1.0 - 1e-9):
             dt = remaining
@@ -193,43 +201,51 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
         elif 2.0 * dt > remaining:
             dt = 0.5 * remaining
             code = DT_OUTPUT
-        if dt < dt_min:
+        if dt < s.dt_min:
             status = STATUS_DT_COLLAPSED
             break
         # predictor: half a step
-        _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, kind, 0.5 * dt)
-        status, rebuilt, start, index = refresh_neighbour_list(pos, kind, pos_ref, start, index, support, skin, bounds)
+        _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, nl.fluid, 0.5 * dt)
+        t1 = now_ns()
+        phase[PHASE_UPDATE] += t1 - t0
+        status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
         n_rebuilds += rebuilt
+        phase[PHASE_NEIGHBOURS] += now_ns() - t1
         if status != STATUS_OK:
             break
-        gf = gravity_factor(t + 0.5 * dt, gravity_ramp)
-        rates(pos, vel, mass, kind, rho0, b, mu, rho, p, start, index, hk, gf * gx, gf * gy,
-              viscous, diffusion, delta, c0, grad_mode, pressure_scale, ones, grad, acc, drho, tension, gamma, balance,
-              st_threshold, fit_radius, smoothing, st_flags, st_normal, kappa, fit_status, st_length, st_acc)
+        gf = gravity_factor(t + 0.5 * dt, s.gravity_ramp)
+        rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+        t2 = now_ns()
         # corrector: the full step with the mid-step rates
-        _correct(pos, vel, rho, acc, drho, vel0, rho_step, kind, dt)
+        fluid = nl.fluid
+        _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt)
         guarded = 0
-        if clearance > 0.0 and faces.shape[0] > 0:
+        if s.clearance > 0.0 and s.faces.shape[0] > 0:
             pos_guard[:, :] = pos
-            guarded = keep_off_wall_faces(pos, kind, faces, clearance, wall_depth)
+            guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
             if guarded > 0:
-                stop_velocity_into_walls(pos_guard, pos, vel, kind)
-        status, rebuilt, start, index = refresh_neighbour_list(pos, kind, pos_ref, start, index, support, skin, bounds)
+                stop_velocity_into_walls(pos_guard, pos, vel, fluid)
+        t3 = now_ns()
+        phase[PHASE_UPDATE] += t3 - t2
+        status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
         n_rebuilds += rebuilt
+        t4 = now_ns()
+        phase[PHASE_NEIGHBOURS] += t4 - t3
         t = t_end if code == DT_OUTPUT and dt == remaining else t + dt
-        ke, vmax, finite, inside = fluid_stats(pos, vel, mass, kind, bounds)
+        ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, nl.fluid, s.bounds)
         emax = 0.0
-        for i in range(n):
-            if kind[i] == FLUID:
-                emax = max(emax, abs(rho[i] / rho0[i] - 1.0))
-        d_time[k] = t
-        d_dt[k] = dt
-        d_binding[k] = code
-        d_ke[k] = ke
-        d_vmax[k] = vmax
-        d_guard[k] = guarded
-        d_err[k] = emax
+        for a in range(nl.fluid.shape[0]):
+            i = nl.fluid[a]
+            emax = max(emax, abs(rho[i] / parts.rho0[i] - 1.0))
+        log.time[k] = t
+        log.dt[k] = dt
+        log.binding[k] = code
+        log.kinetic_energy[k] = ke
+        log.max_speed[k] = vmax
+        log.guard_moves[k] = guarded
+        log.max_error[k] = emax
         k += 1
+        phase[PHASE_UPDATE] += now_ns() - t4
         if status != STATUS_OK:
             break
         if not finite:
@@ -238,4 +254,4 @@ def advance(pos, vel, mass, kind, rho0, b, mu, rho, p, pos_ref, start, index,
         if not inside:
             status = STATUS_LEFT_DOMAIN
             break
-    return status, t, k, start, index, n_rebuilds
+    return status, t, k, nl, n_rebuilds

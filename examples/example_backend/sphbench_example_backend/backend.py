@@ -23,7 +23,7 @@ from sphbench.solvers.common.equation_of_state import TAIT_GAMMA, free_fall_spee
 from sphbench.solvers.common.free_surface import centroid_offset, flag_surface
 from sphbench.solvers.common.gravity import gravity_factor
 from sphbench.solvers.common.kernels import kernel_scale
-from sphbench.solvers.common.neighbours import build_neighbour_list
+from sphbench.solvers.common.neighbours import build_list
 from sphbench.solvers.common.pressure_gradient import pressure_acceleration
 from sphbench.solvers.common.viscosity import viscous_acceleration
 from sphbench.solvers.common.walls import extrapolate_wall_pressure
@@ -69,13 +69,13 @@ class ExampleWCSPH:
         frame_times, step_times, dts = [], [], []
         xmin, xmax, ymin, ymax = scene.bounds
 
-        def take_frame(t, start, index):
+        def take_frame(t, nl):
             frame_times.append(t)
             for key, arr in (("x", pos[:, 0]), ("y", pos[:, 1]), ("u", vel[:, 0]), ("v", vel[:, 1]),
                              ("p", p), ("rho", rho)):
                 frames[key].append(arr.copy())
             if "is_surface" in frames:
-                centroid_offset(pos, kind, start, index, hk, offset)
+                centroid_offset(pos, nl.fluid, nl.start, nl.index, hk, offset)
                 flag_surface(offset, kind, 0.15 * scene.spacing, surface)
                 frames["is_surface"].append(surface.copy())
 
@@ -85,23 +85,24 @@ class ExampleWCSPH:
                              info={"steps": len(dts), "sound_speed_m_s": c0, **(info or {})})
 
         t = 0.0
-        start, index = build_neighbour_list(pos, kind, 2.0 * hk)
-        take_frame(0.0, start, index)
+        nl = build_list(pos, kind, 2.0 * hk)     # the pairs, the fluid rows and the wall rows
+        take_frame(0.0, nl)
         for t_out in scene.output_times[1:]:
             steps = max(1, math.ceil((t_out - t) / dt_max - 1e-9))   # whole steps onto the output time
             dt = (t_out - t) / steps
             for _ in range(steps):
-                start, index = build_neighbour_list(pos, kind, 2.0 * hk)
+                nl = build_list(pos, kind, 2.0 * hk)
+                fl, wl, start, index = nl.fluid, nl.walls, nl.start, nl.index
                 gf = gravity_factor(t, float(scene.numerics.get("gravity_ramp_time", 0.0)))
-                tait_pressure(rho, rho0, b, kind, TAIT_GAMMA, p)
-                extrapolate_wall_pressure(pos, kind, p, rho, ones, start, index, hk, gf * g[0], gf * g[1], p)
-                tait_density(p, rho0, b, kind, TAIT_GAMMA, rho)
-                pressure_acceleration(pos, mass, kind, p, rho, start, index, hk, 1, acc)
+                tait_pressure(rho, rho0, b, fl, TAIT_GAMMA, p)
+                extrapolate_wall_pressure(pos, p, rho, ones, wl, start, index, hk, gf * g[0], gf * g[1], p)
+                tait_density(p, rho0, b, wl, TAIT_GAMMA, rho)
+                pressure_acceleration(pos, mass, p / rho ** 2, fl, start, index, hk, 1, acc)
                 if nu > 0:
-                    viscous_acceleration(pos, vel, mass, rho, mu, kind, start, index, hk, 0.0, 0.0, acc_visc)
+                    viscous_acceleration(pos, vel, mass, rho, mu, kind, fl, start, index, hk, 0.0, 0.0, acc_visc)
                     acc += acc_visc
                 vel[fluid] += dt * (acc[fluid] + gf * g)
-                continuity_rate(pos, vel, mass, kind, start, index, hk, drho)
+                continuity_rate(pos, vel, mass, kind, fl, start, index, hk, drho)
                 rho[fluid] += dt * drho[fluid]
                 pos[fluid] += dt * vel[fluid]
                 t += dt
@@ -114,7 +115,7 @@ class ExampleWCSPH:
                     raise SimulationBlowUp(f"{self.name}: a fluid particle left the domain at t = {t:.6g} s",
                                            partial=output(), time=t)
             t = float(t_out)                                  # land exactly (the sum of steps may round)
-            take_frame(t, start, index)
+            take_frame(t, nl)
             if progress is not None:
                 progress(t, scene.end_time, f"{len(dts)} steps")
         return output()

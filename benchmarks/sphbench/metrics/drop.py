@@ -10,8 +10,12 @@ R0 / 2 of the drop's centre of mass, averaged over the frames of the window.
 Metrics (``[metrics] kind = "rest"``, a circular drop at rest)
   pressure_jump_rel_error    (<p_interior> - gamma/R0) / (gamma/R0)  (signed)
   pressure_jump_pa           <p_interior> [Pa]
-  spurious_speed_max         max fluid speed over the window [m/s]
+  spurious_speed_max         max fluid speed over the window [m/s], at every step (the per-step
+                             max_speed diagnostic) where the backend writes it, else at the frames
   spurious_capillary_number  mu u_max / gamma (the usual measure of spurious currents)
+  spurious_speed_rms         RMS fluid speed over the window's frames and particles [m/s]: the
+                             background current, without the bursts the max catches
+  spurious_capillary_number_rms  mu u_rms / gamma
 Metrics (``kind = "oscillation"``, a drop released from an ellipse)
   period_rel_error           (T - T_ref) / T_ref, T from the zero crossings of
                              D(t) = I_xx - I_yy (second moments about the centre of mass),
@@ -62,6 +66,18 @@ def zero_crossings(t, s) -> np.ndarray:
     return t[idx] - s[idx] * (t[idx + 1] - t[idx]) / (s[idx + 1] - s[idx])
 
 
+def _largest_speed(ds, t0: float, t1: float) -> float:
+    """The largest fluid speed in [t0, t1] [m s-1]: from the per-step ``max_speed``
+    diagnostic where the backend writes one (every step: a burst of a few hundred steps
+    between two frames is not missed), else from the frames."""
+    if "max_speed" in ds and "step_time" in ds.coords:
+        ts = ds["step_time"].values
+        sel = (ts >= t0) & (ts <= t1)
+        if sel.any():
+            return float(np.nanmax(ds["max_speed"].values[sel]))
+    return float(speeds(window(ds, t0, t1)).max())
+
+
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     kind = run.case.metrics.get("kind", "rest")
     if kind not in ("rest", "oscillation"):
@@ -89,13 +105,16 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
         r = np.hypot(xw - xw.mean(axis=1, keepdims=True), yw - yw.mean(axis=1, keepdims=True))
         p_in = float(np.mean([pw[k][r[k] < 0.5 * R0].mean() for k in range(pw.shape[0])]))
         dp = ref.pressure_jump(gamma, R0)
-        umax = float(speeds(window(ds, t0, t1)).max())
+        umax = _largest_speed(ds, t0, t1)
+        urms = float(np.sqrt(np.mean(speeds(window(ds, t0, t1)) ** 2)))
         out.update({
             "pressure_jump_rel_error": ((p_in - dp) / dp, "1", f"(interior pressure - gamma/R0) / (gamma/R0), "
                                         f"gamma/R0 = {dp:.4g} Pa, over [{t0:g}, {t1:g}] s"),
             "pressure_jump_pa": (p_in, "Pa", "mean pressure within R0/2 of the centre"),
-            "spurious_speed_max": (umax, "m s-1", "largest fluid speed over the window (exact: 0)"),
+            "spurious_speed_max": (umax, "m s-1", "largest fluid speed over the window, at every step (exact: 0)"),
             "spurious_capillary_number": (rho * nu * umax / gamma, "1", "mu u_max / gamma"),
+            "spurious_speed_rms": (urms, "m s-1", "RMS fluid speed over the window's frames and particles (exact: 0)"),
+            "spurious_capillary_number_rms": (rho * nu * urms / gamma, "1", "mu u_rms / gamma"),
         })
         return out
     t, D = deformation(ds)

@@ -1,5 +1,7 @@
 """Surface tension where the surface meets a wall: a half-drop on a neutral wall, no
-gravity (benchmarks/cases/sessile_drop.toml, R0 = 10 d, 0.6 s, ~5 s on one core).
+gravity (benchmarks/cases/sessile_drop.toml, R0 = 20 d, 0.6 s, ~6 s on two cores).
+At R0 = 10 d the cap is not circular near the contact line: the metric's height-and-base
+construction and the circle fit below differed by 4.8-5.0 degrees there (0.2 at 20 d).
 
 Independent references: Young's equation (a neutral wall holds the contact angle at 90
 degrees, so the half-disc is the equilibrium) and Young-Laplace gamma/R for the cap,
@@ -13,7 +15,7 @@ from sphbench.runner import run_one
 
 @pytest.fixture(scope="module")
 def half_drop(tmp_path_factory):
-    run = load_case("sessile_drop").runs({"resolution": 10})[0]
+    run = load_case("sessile_drop").runs({"resolution": 20})[0]
     return run_one(run, out_dir=tmp_path_factory.mktemp("runs"), progress=False).dataset
 
 
@@ -45,8 +47,8 @@ def test_half_drop_keeps_its_contact_angle_on_a_neutral_wall(half_drop):
 
 
 def test_half_drop_pressure_is_young_laplace_for_its_cap(half_drop):
-    """Interior pressure against gamma / R of the cap (oil: gamma = 20.9e-3 N/m): +5.1 % at
-    R0 = 10 d, +0.3 % at 20 d (the case's gate, 5 %, is checked at 20 d); the fitted
-    kernel-gradient force gave -27 % and -16 %."""
+    """Interior pressure against gamma / R of the cap (oil: gamma = 20.9e-3 N/m), within the
+    case's gate (5 %): -0.8 % at R0 = 20 d (+2.4 to +5.1 % at 10 d); the fitted
+    kernel-gradient force gave -27 % at 10 d and -16 % at 20 d."""
     ds = half_drop
-    assert abs(float(ds["pressure_jump_rel_error"])) < 0.10
+    assert abs(float(ds["pressure_jump_rel_error"])) < 0.05

@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test benchmarks benchmarks-quick benchmarks-full gate install clean clean-cache
+.PHONY: run test benchmarks benchmarks-quick benchmarks-full gate perf install clean clean-cache
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -41,6 +41,12 @@ benchmarks-full: $(STAMP)
 # The latest results of the default matrix against the gates and benchmarks/baselines.toml.
 gate: $(STAMP)
 	$(BIN)/sphbench gate
+
+# The performance benchmark: particle-steps per second, scaling to 1e6 particles, memory,
+# start-up, wall times of the main cases (reports/perf/perf.md).  PERF_AGAINST=REV also
+# measures another revision in the same run and prints the ratios.
+perf: $(STAMP)
+	$(BIN)/sphbench perf $(if $(PERF_AGAINST),--against $(PERF_AGAINST),)
 
 clean-cache:
 	rm -rf $(HOME)/.cache/sphbench/numba

@@ -10,6 +10,7 @@
                                the benchmark matrix on dask.distributed, then the report
   sphbench gate [--quick|--full] [--bless]   latest results against gates and baselines
   sphbench check BACKEND       run the backend conformance kit (one line per check)
+  sphbench perf [--quick] [--against REV]   the performance benchmark (reports/perf/)
 
 Errors in the input (a malformed case, an unknown backend, unsupported
 physics, a bad option) print one line naming the file and key and exit 2; a
@@ -45,6 +46,7 @@ def _parse_sweep(items: list[str]) -> dict[str, float]:
 
 
 def cmd_run(args) -> int:
+    from .report_format import phase_profile
     from .runner import run_one
 
     case = load_case(args.case, args.set)
@@ -80,17 +82,6 @@ def cmd_run(args) -> int:
         elif not res.passed and args.gates:
             worst = max(worst, EXIT_GATE)
     return worst
-
-
-def phase_profile(info: dict) -> str:
-    """'neighbour_search 12 %, correction 40 %, ...' from a run's phase_*_s info, largest first."""
-    phases = {k[len("phase_"):-len("_s")]: float(v) for k, v in info.items()
-              if k.startswith("phase_") and k.endswith("_s")}
-    total = sum(phases.values())
-    if not total > 0:
-        return ""
-    return ", ".join(f"{name} {100 * v / total:.0f} %" for name, v in sorted(phases.items(), key=lambda kv: -kv[1])
-                     if v >= 0.005 * total)
 
 
 def cmd_backends(args) -> int:
@@ -219,6 +210,14 @@ def cmd_gate(args) -> int:
     return EXIT_GATE if failed else 0
 
 
+def cmd_perf(args) -> int:
+    from .perf import run_perf
+
+    run_perf(quick=args.quick, repeats=args.repeats, against=args.against)
+    print("written: reports/perf/perf.md, perf.json; history: reports/perf/history.csv")
+    return 0
+
+
 def cmd_schema(args) -> int:
     from .case_schema import describe
 
@@ -277,6 +276,12 @@ def main(argv: list[str] | None = None) -> int:
             b.add_argument("--bless", action="store_true",
                            help="write the latest results of the matrix as the baselines (other points kept)")
             b.set_defaults(func=cmd_gate)
+    pf = sub.add_parser("perf", help="the performance benchmark (reports/perf/perf.md)")
+    pf.add_argument("--quick", action="store_true", help="the smaller set: no 1e6-particle tank, no full cases")
+    pf.add_argument("--repeats", type=int, default=3, help="runs of each measurement, the median reported (default 3)")
+    pf.add_argument("--against", default=None, metavar="REV",
+                    help="also measure this git revision, alternating with the checkout, and print the ratios")
+    pf.set_defaults(func=cmd_perf)
     ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
     ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")
     ck.add_argument("--only", action="append", default=[], metavar="CHECK", help="run only this check (repeatable)")

@@ -31,7 +31,7 @@ from .cases import CaseError, case_names, load_case
 from .dataset import metric_names, write_atomic
 from .figures import FIGURES
 from .provenance import REPO, environment
-from .report_format import to_html, to_markdown
+from .report_format import phase_profile, to_html, to_markdown
 from .results import latest
 from .runner import RUNS_DIR
 
@@ -70,6 +70,8 @@ def summary_rows(results: list[xr.Dataset]) -> list[dict]:
             "particle_steps_per_s": float(ds.attrs.get("info_particle_steps_per_s", np.nan)),
             "mean_correction_iterations": float(ds.attrs.get("info_mean_correction_iterations", np.nan)),
             "binding_dt_criterion": ds.attrs.get("info_binding_dt_criterion", ""),
+            "profile": phase_profile({k[len("info_"):]: v for k, v in ds.attrs.items() if k.startswith("info_phase_")}),
+            "compile_time_s": float(ds.attrs.get("compile_time_s", np.nan)),
             **({"capillary_force": ds.attrs["info_option_capillary_force"]}
                if "info_option_capillary_force" in ds.attrs else {}),
             "path": ds.attrs.get("path", ""),
@@ -253,7 +255,10 @@ def write_report(cases: list[str] | None = None, runs_dir: Path = RUNS_DIR, out_
             r["error"] = r.get(r["error_metric"], np.nan) if r["error_metric"] else np.nan
         blocks.append(("table", _table(all_rows, ["case", "label", "run", "status", "error_metric", "error", "gates",
                                                   "wall_time_s", "steps", "particles", "particle_steps_per_s",
-                                                  "mean_correction_iterations", "binding_dt_criterion", "revision"])))
+                                                  "mean_correction_iterations", "binding_dt_criterion", "profile",
+                                                  "revision"])))
+        blocks.append(("p", "wall_time_s is the run without compilation (compile_time_s, in the result files); "
+                            "profile: the share of the run's wall time in each phase of the backend's step loop."))
     else:
         blocks.append(("p", f"No results yet: run `sphbench bench` (results go to {runs_dir})."))
 

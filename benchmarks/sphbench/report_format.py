@@ -92,3 +92,15 @@ def to_html(blocks: list[tuple], title: str) -> str:
             body.append("<p>" + " · ".join(f'<a href="{e(p)}">{e(t)}</a>' for t, p in b[1]) + "</p>")
     return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{e(title)}</title>"
             f"<style>{CSS}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def phase_profile(info: dict) -> str:
+    """'correction 45 %, neighbour_search 27 %, ...' from a run's ``phase_<name>_s`` info
+    (a backend's per-phase wall time), largest first; '' when the backend reports none."""
+    phases = {k[len("phase_"):-len("_s")]: float(v) for k, v in info.items()
+              if k.startswith("phase_") and k.endswith("_s")}
+    total = sum(phases.values())
+    if not total > 0:
+        return ""
+    return ", ".join(f"{name} {100 * v / total:.0f} %" for name, v in sorted(phases.items(), key=lambda kv: -kv[1])
+                     if v >= 0.005 * total)

@@ -55,7 +55,7 @@ import math
 
 from numba import njit, prange
 
-from .kernels import dw_m4
+from .kernels import SIGMA_2D, m4_slope
 
 FORM_HARMONIC = 0
 FORM_SEED = 1
@@ -83,7 +83,8 @@ def conduction_rate(pos, mass, rho, k, c, T, conducting, wall_active, wall_fixed
     their own properties: computed with particle i's law); ``k_s``, ``k_l`` and
     ``props`` (enthalpy property rows: T_s in column 0, dT in column 1) define the
     law of each row.  ``rows``: the conducting rows (only they are written)."""
-    support = 2.0 * hk
+    inv_h = 1.0 / hk
+    cdw = SIGMA_2D / (hk * hk * hk)
     eta2 = (0.01 * hk) ** 2
     for a in prange(rows.shape[0]):
         i = rows[a]
@@ -100,23 +101,22 @@ def conduction_rate(pos, mass, rho, k, c, T, conducting, wall_active, wall_fixed
                 dy = pos[i, 1] - pos[j, 1]
                 r2 = dx * dx + dy * dy
                 r = math.sqrt(r2)
-                if r >= support or r == 0.0:
-                    continue
-                f = r * dw_m4(r, hk) / (r2 + eta2) * (T[i] - T[j])
+                # r W'(r) / (r^2 + eta^2): zero beyond the support (and at r = 0)
+                g = cdw * m4_slope(r * inv_h) * r / (r2 + eta2)
                 # m_j / rho_j is the neighbour's own volume; a wall row without
                 # properties of its own (NaN) takes those of particle i
                 own = not (wall and math.isnan(k[j]))
                 kj = k[j] if own else k[i]
+                vol = mass[i] * mass[j] / (rho[i] * rho[j])
                 if form == FORM_KIRCHHOFF and (law[j] == law[i] or not own):
                     phij = phi[j] if own else kirchhoff(T[j], k_s[i], k_l[i], props[i, 0], props[i, 1])
-                    term = mass[i] * mass[j] / (rho[i] * rho[j]) * 2.0 * (phi[i] - phij) \
-                        * r * dw_m4(r, hk) / (r2 + eta2)
+                    term = vol * 2.0 * (phi[i] - phij) * g
                 elif form != FORM_SEED:
-                    term = mass[i] * mass[j] / (rho[i] * rho[j]) * (4.0 * k[i] * kj / (k[i] + kj)) * f
+                    term = vol * (4.0 * k[i] * kj / (k[i] + kj)) * (T[i] - T[j]) * g
                 else:
                     alpha_i = k[i] / (c[i] * rho[i])
                     alpha_j = kj / (c[j] * rho[j]) if own else alpha_i
-                    term = mass[i] * c[i] * mass[j] / rho[j] * (alpha_i + alpha_j) * f
+                    term = mass[i] * c[i] * mass[j] / rho[j] * (alpha_i + alpha_j) * (T[i] - T[j]) * g
                 qi += term
                 if wall:
                     if wall_fixed[j]:

@@ -64,28 +64,36 @@ def _cell(x, y, xmin, ymin, inv, nx, ny):
     return min(int((x - xmin) * inv), nx - 1), min(int((y - ymin) * inv), ny - 1)
 
 
+@njit(cache=True, parallel=True)
+def _cells(pos, xmin, ymin, inv, nx, ny):
+    """The cell of every particle (row-major index)."""
+    cid = np.empty(pos.shape[0], np.int64)
+    for i in prange(pos.shape[0]):
+        cx, cy = _cell(pos[i, 0], pos[i, 1], xmin, ymin, inv, nx, ny)
+        cid[i] = cx + nx * cy
+    return cid
+
+
 @njit(cache=True)
-def _bin(pos, mask, xmin, ymin, inv, nx, ny):
-    """Counting sort of the particles with ``mask`` set by cell (row-major): (cstart, order,
+def _bin(pos, cid, mask, ncells):
+    """Counting sort of the particles with ``mask`` set by cell (``cid``): (cstart, order,
     xs, ys); the particles of cell c are order[cstart[c]:cstart[c + 1]], and xs, ys their
     positions in that order (contiguous, for the scans)."""
     n = pos.shape[0]
-    counts = np.zeros(nx * ny + 1, np.int64)
+    counts = np.zeros(ncells + 1, np.int64)
     for i in range(n):
         if mask[i]:
-            cx, cy = _cell(pos[i, 0], pos[i, 1], xmin, ymin, inv, nx, ny)
-            counts[cx + nx * cy + 1] += 1
-    for c in range(nx * ny):
+            counts[cid[i] + 1] += 1
+    for c in range(ncells):
         counts[c + 1] += counts[c]
     fill = counts[:-1].copy()
-    m = counts[nx * ny]
+    m = counts[ncells]
     order = np.empty(m, np.int32)
     xs = np.empty(m)
     ys = np.empty(m)
     for i in range(n):
         if mask[i]:
-            cx, cy = _cell(pos[i, 0], pos[i, 1], xmin, ymin, inv, nx, ny)
-            c = cx + nx * cy
+            c = cid[i]
             s = fill[c]
             order[s] = i
             xs[s] = pos[i, 0]
@@ -144,58 +152,65 @@ def build_neighbour_list(pos, kind, radius):
     reach = CELLS_PER_RADIUS
     xmin, ymin, inv, nx, ny = _grid(pos, radius / reach)
     fluid = kind == FLUID
-    c_all, o_all, x_all, y_all = _bin(pos, kind >= 0, xmin, ymin, inv, nx, ny)
-    c_fl, o_fl, x_fl, y_fl = _bin(pos, fluid, xmin, ymin, inv, nx, ny)
+    cid = _cells(pos, xmin, ymin, inv, nx, ny)
+    c_all, o_all, x_all, y_all = _bin(pos, cid, kind >= 0, nx * ny)
+    c_fl, o_fl, x_fl, y_fl = _bin(pos, cid, fluid, nx * ny)
     r2 = radius * radius
     # the rows that can have neighbours: fluid, and walls with fluid in their cells
     keep = np.zeros(n, np.bool_)
     for i in prange(n):
-        if fluid[i]:
-            keep[i] = True
-        else:
+        if not fluid[i]:
             cx, cy = _cell(pos[i, 0], pos[i, 1], xmin, ymin, inv, nx, ny)
             for gy in range(max(cy - reach, 0), min(cy + reach + 1, ny)):
                 row = nx * gy
                 if c_fl[row + min(cx + reach + 1, nx)] > c_fl[row + max(cx - reach, 0)]:
                     keep[i] = True
-    rows = np.flatnonzero(keep).astype(np.int32)
+    # fluid rows and wall rows apart: a fluid row costs several times a wall row, and
+    # the threads share each kind evenly only if each is a loop of its own
+    groups = (np.flatnonzero(fluid).astype(np.int32), np.flatnonzero(keep).astype(np.int32))
     count = np.zeros(n + 1, np.int64)
-    cand = np.zeros(rows.shape[0], np.int64)
-    for a in prange(rows.shape[0]):
-        i = rows[a]
-        xi = pos[i, 0]
-        yi = pos[i, 1]
-        cx, cy = _cell(xi, yi, xmin, ymin, inv, nx, ny)
-        if fluid[i]:     # itself among the candidates, at distance 0
-            k, c = _count(xi, yi, cx, cy, reach, nx, ny, c_all, x_all, y_all, r2)
-            k -= 1
-        else:
-            k, c = _count(xi, yi, cx, cy, reach, nx, ny, c_fl, x_fl, y_fl, r2)
-        count[i + 1] = k
-        cand[a] = c
-    for i in range(n):
-        count[i + 1] += count[i]
-    index = np.empty(count[n], np.int32)
-    # the rows in GATHER_CHUNKS contiguous chunks, one buffer each (prange shares the
-    # chunks among the threads)
-    m = rows.shape[0]
-    chunks = min(GATHER_CHUNKS, max(m, 1))
-    width = max(cand.max(), 1) if m > 0 else 1
-    bufs = np.empty((chunks, width), np.int32)
-    for b in prange(chunks):
-        buf = bufs[b]
-        for a in range(b * m // chunks, (b + 1) * m // chunks):
+    width = 1
+    for g in range(2):
+        rows = groups[g]
+        cand = np.zeros(rows.shape[0], np.int64)
+        for a in prange(rows.shape[0]):
             i = rows[a]
             xi = pos[i, 0]
             yi = pos[i, 1]
             cx, cy = _cell(xi, yi, xmin, ymin, inv, nx, ny)
-            if fluid[i]:
-                k = _gather(i, xi, yi, cx, cy, reach, nx, ny, c_all, o_all, x_all, y_all, r2, buf)
+            if g == 0:     # a fluid row: itself among the candidates, at distance 0
+                k, c = _count(xi, yi, cx, cy, reach, nx, ny, c_all, x_all, y_all, r2)
+                k -= 1
             else:
-                k = _gather(i, xi, yi, cx, cy, reach, nx, ny, c_fl, o_fl, x_fl, y_fl, r2, buf)
-            s0 = count[i]
-            for q in range(k):
-                index[s0 + q] = buf[q]
+                k, c = _count(xi, yi, cx, cy, reach, nx, ny, c_fl, x_fl, y_fl, r2)
+            count[i + 1] = k
+            cand[a] = c
+        if rows.shape[0] > 0:
+            width = max(width, cand.max())
+    for i in range(n):
+        count[i + 1] += count[i]
+    index = np.empty(count[n], np.int32)
+    # each group's rows in GATHER_CHUNKS contiguous chunks, one buffer each (prange
+    # shares the chunks among the threads)
+    bufs = np.empty((GATHER_CHUNKS, width), np.int32)
+    for g in range(2):
+        rows = groups[g]
+        m = rows.shape[0]
+        chunks = min(GATHER_CHUNKS, max(m, 1))
+        for b in prange(chunks):
+            buf = bufs[b]
+            for a in range(b * m // chunks, (b + 1) * m // chunks):
+                i = rows[a]
+                xi = pos[i, 0]
+                yi = pos[i, 1]
+                cx, cy = _cell(xi, yi, xmin, ymin, inv, nx, ny)
+                if g == 0:
+                    k = _gather(i, xi, yi, cx, cy, reach, nx, ny, c_all, o_all, x_all, y_all, r2, buf)
+                else:
+                    k = _gather(i, xi, yi, cx, cy, reach, nx, ny, c_fl, o_fl, x_fl, y_fl, r2, buf)
+                s0 = count[i]
+                for q in range(k):
+                    index[s0 + q] = buf[q]
     return count, index
 
 
@@ -228,27 +243,79 @@ def all_rows(kind, which):
 def cell_order(pos, cell):
     """A permutation that sorts particles by cell (row-major), for memory locality."""
     xmin, ymin, inv, nx, ny = _grid(pos, cell)
-    order = _bin(pos, np.ones(pos.shape[0], np.bool_), xmin, ymin, inv, nx, ny)[1]
+    cid = _cells(pos, xmin, ymin, inv, nx, ny)
+    order = _bin(pos, cid, np.ones(pos.shape[0], np.bool_), nx * ny)[1]
     return order.astype(np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def max_displacement(pos, ref, rows):
-    """Largest distance a particle of ``rows`` has moved from ``ref`` (inf if any is non-finite).
-
-    Serial and allocation-free: it is called twice per step, and a pass over N
-    positions costs far less than one neighbour loop."""
+    """Largest distance a particle of ``rows`` has moved from ``ref`` (inf if any is non-finite)."""
     m2 = 0.0
-    for a in range(rows.shape[0]):
+    bad = 0
+    for a in prange(rows.shape[0]):
         i = rows[a]
         dx = pos[i, 0] - ref[i, 0]
         dy = pos[i, 1] - ref[i, 1]
         d2 = dx * dx + dy * dy
-        if not math.isfinite(d2):
-            return math.inf
-        if d2 > m2:
-            m2 = d2
-    return math.sqrt(m2)
+        if math.isfinite(d2):
+            m2 = max(m2, d2)
+        else:
+            bad += 1
+    return math.inf if bad > 0 else math.sqrt(m2)
+
+
+@njit(cache=True, parallel=True)
+def nearest_within(points, mask, queries, radius):
+    """For each query point, the index of the nearest of the ``points`` with ``mask`` set
+    within ``radius`` (-1 if none; a query with a NaN coordinate gets -1).  One sort of
+    the points into cells of ``radius``, then each query scans its 3 x 3 cells."""
+    nq = queries.shape[0]
+    out = -np.ones(nq, np.int64)
+    if points.shape[0] == 0 or not mask.any():
+        return out
+    sel = np.flatnonzero(mask)
+    xmin, ymin, inv, nx, ny = _grid(points[sel], radius)
+    cid = np.full(points.shape[0], -1, np.int64)
+    for a in range(sel.shape[0]):
+        i = sel[a]
+        cx, cy = _cell(points[i, 0], points[i, 1], xmin, ymin, inv, nx, ny)
+        cid[i] = cx + nx * cy
+    cstart, order, xs, ys = _bin(points, cid, mask, nx * ny)
+    r2 = radius * radius
+    for q in prange(nq):
+        x = queries[q, 0]
+        y = queries[q, 1]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            continue
+        fx = (x - xmin) * inv
+        fy = (y - ymin) * inv
+        if fx < -1.0 or fy < -1.0 or fx > nx or fy > ny:
+            continue
+        cx = int(math.floor(fx))
+        cy = int(math.floor(fy))
+        best = r2
+        for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            row = nx * gy
+            lo = cstart[row + max(cx - 1, 0)]
+            hi = cstart[row + min(cx + 2, nx)]
+            for k in range(lo, hi):
+                dx = xs[k] - x
+                dy = ys[k] - y
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best = d2
+                    out[q] = order[k]
+    return out
+
+
+@njit(cache=True)
+def with_rows(nl, kind):
+    """The list with its rows recomputed for new particle kinds and the pairs kept: right
+    when the pairs were searched with kinds that did not change (``pair_kind``: a thermal
+    run's conducting particles, frozen or not)."""
+    return NeighbourList(nl.start, nl.index, fluid_rows(kind), wall_rows(kind, nl.start), nl.ref, nl.radius,
+                         nl.pair_kind)
 
 
 def brute_force_pairs(pos: np.ndarray, kind: np.ndarray, radius: float) -> set[tuple[int, int]]:
@@ -265,16 +332,22 @@ class NeighbourList(NamedTuple):
     start: np.ndarray     # (N + 1,) int64: the neighbours of i are index[start[i]:start[i + 1]]
     index: np.ndarray     # (pairs,) int32
     fluid: np.ndarray     # the fluid rows (int32, ascending)
-    walls: np.ndarray     # the wall rows with a fluid neighbour (int32, ascending)
+    walls: np.ndarray     # the wall rows with a neighbour (int32, ascending)
     ref: np.ndarray       # (N, 2) the positions at the build [m]
     radius: float         # the list's radius (support + skin) [m]
+    pair_kind: np.ndarray  # (N,) int8: the kinds the pairs were searched with (see build_list)
 
 
 @njit(cache=True)
-def build_list(pos, kind, radius):
-    """A :class:`NeighbourList` of the particles at ``pos``."""
-    start, index = build_neighbour_list(pos, kind, radius)
-    return NeighbourList(start, index, fluid_rows(kind), wall_rows(kind, start), pos.copy(), radius)
+def build_list(pos, kind, radius, pair_kind=None):
+    """A :class:`NeighbourList` of the particles at ``pos``: rows from ``kind``, pairs
+    searched with ``pair_kind`` (default ``kind``).  A thermal run searches with
+    conducting particles (fluid or frozen) as fluid, so that one list holds the flow's
+    pairs and the conduction's (frozen-frozen, frozen-wall); a wall row of the flow then
+    skips its wall neighbours by their kind."""
+    pk = kind if pair_kind is None else pair_kind
+    start, index = build_neighbour_list(pos, pk, radius)
+    return NeighbourList(start, index, fluid_rows(kind), wall_rows(kind, start), pos.copy(), radius, pk)
 
 
 @njit(cache=True)
@@ -291,4 +364,4 @@ def refresh(nl, pos, kind, skin, bounds):
         return STATUS_OK, 0, nl
     if outside_bounds(pos, kind, bounds):
         return STATUS_LEFT_DOMAIN, 0, nl
-    return STATUS_OK, 1, build_list(pos, kind, nl.radius)
+    return STATUS_OK, 1, build_list(pos, kind, nl.radius, nl.pair_kind)

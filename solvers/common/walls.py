@@ -13,15 +13,17 @@ import math
 
 from numba import njit, prange
 
+from ..interface import FLUID
 from .kernels import PAIR_SUM, m4_shape
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_SUM)
-def extrapolate_wall_pressure(pos, p, rho, rho_scale, rows, start, index, hk, gx, gy, out):
+def extrapolate_wall_pressure(pos, kind, p, rho, rho_scale, rows, start, index, hk, gx, gy, out):
     """Writes p_w into the rows given (wall rows: ``neighbours.wall_rows``, the walls with a
-    fluid neighbour; their lists hold fluid only).  The gravity term uses rho_f /
-    rho_scale_f: pass ones for a pressure [Pa]; the density correction passes rho0 to
-    extrapolate a relative density error instead.  Other rows of ``out`` are not written."""
+    fluid neighbour), from their fluid neighbours (a wall list holds fluid only, but a
+    particle that froze keeps its list until the next rebuild).  The gravity term uses
+    rho_f / rho_scale_f: pass ones for a pressure [Pa]; the density correction passes rho0
+    to extrapolate a relative density error instead.  Other rows of ``out`` are not written."""
     inv_h = 1.0 / hk
     for a in prange(rows.shape[0]):
         i = rows[a]
@@ -32,12 +34,13 @@ def extrapolate_wall_pressure(pos, p, rho, rho_scale, rows, start, index, hk, gx
             dx = pos[i, 0] - pos[j, 0]
             dy = pos[i, 1] - pos[j, 1]
             w = m4_shape(math.sqrt(dx * dx + dy * dy) * inv_h)
+            w = w if kind[j] == FLUID else 0.0
             sw += w
             sp += (p[j] + rho[j] / rho_scale[j] * (gx * dx + gy * dy)) * w
         out[i] = sp / sw if sw > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def keep_off_wall_faces(pos, rows, faces, clearance, depth):
     """Safety net against wall penetration: a fluid particle closer than
     ``clearance`` [m] to a wall face (or behind it, up to ``depth`` inside the
@@ -50,7 +53,7 @@ def keep_off_wall_faces(pos, rows, faces, clearance, depth):
     particle through.
     """
     moved = 0
-    for a in range(rows.shape[0]):
+    for a in prange(rows.shape[0]):
         i = rows[a]
         for f in range(faces.shape[0]):
             x0 = faces[f, 0]

@@ -198,7 +198,9 @@ class ISPHNumba(Backend):
             faces=np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6),
             clearance=float(opts["wall_clearance"]) * d, wall_depth=float(num.get("wall_layers", 4)) * d)
         cap = self._capillary(scene, opts, mat, n, thr, d)
-        nl = build_list(pos, kind, 2.0 * hk + skin)
+        heat_model = thermal.Thermal(scene, order, pos, kind, parts.mass, rho, hk, opts) if heat else None
+        # a thermal run searches pairs with conducting particles as fluid (see Thermal.pair_kind)
+        nl = build_list(pos, kind, 2.0 * hk + skin, heat_model.pair_kind() if heat_model is not None else kind)
         if settings.use_deficit:
             rho_sum = rho0.copy()
             summation_density(pos, parts.mass, nl.fluid, nl.start, nl.index, hk, rho_sum)
@@ -209,7 +211,6 @@ class ISPHNumba(Backend):
         frame_vars = (("x", "y", "u", "v", "p", "rho") + (("is_surface",) if surface_on else ())
                       + (("curvature",) if cap.on else ()))
         frames: dict[str, list] = {k: [] for k in frame_vars}
-        heat_model = thermal.Thermal(scene, order, pos, kind, parts.mass, rho, hk, opts) if heat else None
         if heat_model is not None:
             frames.update(temperature=[], liquid_fraction=[])
         frame_times: list[float] = []
@@ -224,7 +225,7 @@ class ISPHNumba(Backend):
             gf = stepper.gravity_factor(t, ramp)
             walls = all_rows(kind, WALL)       # every wall row: those with no fluid neighbour get 0
             wall_p[:] = pressure
-            extrapolate_wall_pressure(pos, pressure, rho, ones, walls, nl.start, nl.index, hk, gf * gx, gf * gy,
+            extrapolate_wall_pressure(pos, kind, pressure, rho, ones, walls, nl.start, nl.index, hk, gf * gx, gf * gy,
                                       wall_p)
             if average_p:
                 smooth_p = wall_p.copy()
@@ -261,7 +262,7 @@ class ISPHNumba(Backend):
             advance(0, 0, nl)
             frame_fields(0.0, nl)
             if heat_model is not None:
-                heat_model.compile(pos, kind, skin)
+                heat_model.compile(pos, kind, nl)
         k = 0
         rebuilds = 0
         wall0 = time.perf_counter()
@@ -274,7 +275,7 @@ class ISPHNumba(Backend):
             if heat_model is None:
                 status, k, nl, nr = advance(k, k_out, nl)
             else:   # one flow step, then one thermal step (seed Fig. 1)
-                status, k, nl, nr = heat_model.advance_coupled(advance, k, k_out, nl, dt, pos, vel, kind, clock, skin)
+                status, k, nl, nr = heat_model.advance_coupled(advance, k, k_out, nl, dt, pos, vel, kind, clock)
             rebuilds += nr
             t = k * dt
             with clock.phase("output"):

@@ -132,18 +132,20 @@ def _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid):
 
 
 @njit(cache=True, parallel=True)
-def relax_deficit(rho_sum, rho0, fluid, tol, deficit):
+def relax_deficit(rho, rho0, fluid, tol, deficit, constraint):
     """Kernel-deficit compensation, after a step: the stored deficit of a particle
     never exceeds what it lacks of rho0 (1 + tol), so it fades once the
     particle's kernel fills, but not while the particle only breathes within the
-    tolerance (``rho_sum`` are summation densities, without the deficit)."""
+    tolerance.  ``rho``: summation densities, or (``constraint``) the constraint
+    densities, which hold the deficit."""
     for a in prange(fluid.shape[0]):
         i = fluid[a]
-        deficit[i] = min(deficit[i], max(rho0[i] * (1.0 + tol) - rho_sum[i], 0.0))
+        rho_sum = rho[i] - deficit[i] if constraint else rho[i]
+        deficit[i] = min(deficit[i], max(rho0[i] * (1.0 + tol) - rho_sum, 0.0))
 
 
 @njit(cache=True)
-def correct_density(pos, mass, rho0, rho, deficit, surf, nl, hk, alpha, dt,
+def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt,
                     tol, min_iterations, max_iterations, one_sided, surface_mode,
                     grad_mode, gx, gy, rate_limit, target, err, werr, pr2, acc, pressure):
     """Run the correction loop in place on ``pos``; accumulate ``pressure`` [Pa].
@@ -182,7 +184,7 @@ def correct_density(pos, mass, rho0, rho, deficit, surf, nl, hk, alpha, dt,
         # first pass only (once per step).  One-sided: a wall never pulls (no tension),
         # also where the term is negative (walls above the fluid).
         gs = 1.0 / pcoef if it == 0 else 0.0
-        extrapolate_wall_pressure(pos, err, rho, rho0, walls, start, index, hk, gx * gs, gy * gs, werr)
+        extrapolate_wall_pressure(pos, kind, err, rho, rho0, walls, start, index, hk, gx * gs, gy * gs, werr)
         _wall_pressure(werr, rho0, rho, one_sided, walls, pr2)
         pressure_acceleration(pos, mass, pr2, fluid, start, index, hk, grad_mode, acc)
         _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid)

@@ -30,6 +30,8 @@ loop.  Each phase's wall time is summed into ``StepLog.phase_ns``.
 ``advance`` returns a status: 0 reached t_end, 1 non-finite values,
 2 correction loop hit its cap, 3 a fluid particle left the domain bounds.
 """
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -38,7 +40,7 @@ from ..common.density import summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.gravity import gravity_factor
 from ..common.neighbours import refresh
-from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
+from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK
 from ..common.viscosity import viscous_acceleration
 from ..common.surface_tension import capillary_acceleration
 from ..common.walls import keep_off_wall_faces
@@ -51,8 +53,10 @@ STATUS_NOT_CONVERGED = 2    # besides step_checks' STATUS_OK, STATUS_NONFINITE, 
 
 
 @njit(cache=True, parallel=True)
-def _explicit_update(vel, v0, acc, dt, a, gx, gy, has_ext, ext, fluid):
-    """v = v0 + a dt (g + acc [+ ext]) on the fluid rows; ``ext`` (surface tension) is read only when on."""
+def _explicit_update(vel, v0, acc, dt, a, gx, gy, has_ext, ext, first, last, pos, pos_old, fluid):
+    """One stage on the fluid rows: v = v0 + a dt (g + acc [+ ext]) (``ext``, surface tension,
+    read only when on).  The first stage saves v0 (unless it is also the last: Euler);
+    the last one also makes the inertial move of eq. (5), r_old = r, r += v dt."""
     for b in prange(fluid.shape[0]):
         i = fluid[b]
         ax = gx + acc[i, 0]
@@ -60,34 +64,48 @@ def _explicit_update(vel, v0, acc, dt, a, gx, gy, has_ext, ext, fluid):
         if has_ext:
             ax += ext[i, 0]
             ay += ext[i, 1]
-        vel[i, 0] = v0[i, 0] + a * dt * ax
-        vel[i, 1] = v0[i, 1] + a * dt * ay
+        if first:
+            if not last:
+                v0[i, 0] = vel[i, 0]
+                v0[i, 1] = vel[i, 1]
+            ux = vel[i, 0] + a * dt * ax
+            uy = vel[i, 1] + a * dt * ay
+        else:
+            ux = v0[i, 0] + a * dt * ax
+            uy = v0[i, 1] + a * dt * ay
+        vel[i, 0] = ux
+        vel[i, 1] = uy
+        if last:
+            pos_old[i, 0] = pos[i, 0]
+            pos_old[i, 1] = pos[i, 1]
+            pos[i, 0] += ux * dt
+            pos[i, 1] += uy * dt
 
 
 @njit(cache=True, parallel=True)
-def _copy_velocity(vel, v0, fluid):
+def _finish_step(pos, pos_old, vel, mass, dt, bounds, fluid):
+    """Velocity from displacement, eq. (9), v = (r^n - r^(n-1)) / dt, on the fluid rows, and
+    the step's checks: (kinetic energy [J m-1], largest speed [m s-1], all finite, all
+    inside the bounds)."""
+    ke = 0.0
+    vmax = 0.0
+    bad = 0
+    out = 0
     for b in prange(fluid.shape[0]):
         i = fluid[b]
-        v0[i, 0] = vel[i, 0]
-        v0[i, 1] = vel[i, 1]
-
-
-@njit(cache=True, parallel=True)
-def _move(pos, pos_old, vel, dt, fluid):
-    for b in prange(fluid.shape[0]):
-        i = fluid[b]
-        pos_old[i, 0] = pos[i, 0]
-        pos_old[i, 1] = pos[i, 1]
-        pos[i, 0] += vel[i, 0] * dt
-        pos[i, 1] += vel[i, 1] * dt
-
-
-@njit(cache=True, parallel=True)
-def _velocity_from_displacement(pos, pos_old, vel, dt, fluid):
-    for b in prange(fluid.shape[0]):
-        i = fluid[b]
-        vel[i, 0] = (pos[i, 0] - pos_old[i, 0]) / dt
-        vel[i, 1] = (pos[i, 1] - pos_old[i, 1]) / dt
+        u = (pos[i, 0] - pos_old[i, 0]) / dt
+        v = (pos[i, 1] - pos_old[i, 1]) / dt
+        vel[i, 0] = u
+        vel[i, 1] = v
+        s2 = u * u + v * v
+        if math.isfinite(s2) and math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]):
+            ke += 0.5 * mass[i] * s2
+            vmax = max(vmax, math.sqrt(s2))
+            if not (bounds[0] <= pos[i, 0] <= bounds[1] and bounds[2] <= pos[i, 1] <= bounds[3]):
+                out += 1
+        else:
+            bad += 1
+    return ke, vmax, bad == 0, out == 0
 
 
 @njit(cache=True)
@@ -137,19 +155,18 @@ def advance(parts, nl, s, cap, log, step, step_end):
             capillary_acceleration(pos, kind, parts.mass, rho, nl, s.hk, s.grad_mode, cap)
         t2 = now_ns()
         phase[PHASE_SURFACE] += t2 - t1
-        # 1. explicit terms
-        _copy_velocity(vel, v0, fluid)
+        # 1. explicit terms, and (with the last stage) 2. the inertial move
         if s.viscous or s.av_alpha > 0.0:
             stages = RK_STAGES if s.rk4 else RK_STAGES[3:]
-            for a in stages:
+            for q in range(stages.shape[0]):
                 viscous_acceleration(pos, vel, parts.mass, rho, parts.mu, kind, fluid, nl.start, nl.index, s.hk,
                                      s.av_alpha, s.av_c, acc)
-                _explicit_update(vel, v0, acc, dt, a, gf * s.gx, gf * s.gy, cap.on, cap.acc, fluid)
+                _explicit_update(vel, v0, acc, dt, stages[q], gf * s.gx, gf * s.gy, cap.on, cap.acc,
+                                 q == 0, q == stages.shape[0] - 1, pos, pos_old, fluid)
         else:
             acc[:, :] = 0.0
-            _explicit_update(vel, v0, acc, dt, 1.0, gf * s.gx, gf * s.gy, cap.on, cap.acc, fluid)
-        # 2. inertial move
-        _move(pos, pos_old, vel, dt, fluid)
+            _explicit_update(vel, v0, acc, dt, 1.0, gf * s.gx, gf * s.gy, cap.on, cap.acc, True, True, pos,
+                             pos_old, fluid)
         t3 = now_ns()
         phase[PHASE_EXPLICIT] += t3 - t2
         status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
@@ -169,19 +186,17 @@ def advance(parts, nl, s, cap, log, step, step_end):
         # 4. density homogenisation
         gwx = gf * s.gx if s.wall_gravity else 0.0
         gwy = gf * s.gy if s.wall_gravity else 0.0
-        it, emax, ok = correct_density(pos, parts.mass, parts.rho0, rho, parts.deficit, parts.surf, nl, s.hk,
+        it, emax, ok = correct_density(pos, parts.mass, kind, parts.rho0, rho, parts.deficit, parts.surf, nl, s.hk,
                                        s.alpha, dt, s.tol, s.min_iterations, s.max_iterations, s.one_sided,
                                        s.surface_mode, s.grad_mode, gwx, gwy, s.rate_limit, target, err, werr, pe,
                                        acc, parts.pressure)
         if s.use_deficit:
             if s.surface_mode == 2:
                 # rho already holds summation + deficit at the final positions
-                for b in range(fluid.shape[0]):
-                    i = fluid[b]
-                    err[i] = rho[i] - parts.deficit[i]
+                relax_deficit(rho, parts.rho0, fluid, s.tol, parts.deficit, True)
             else:
                 summation_density(pos, parts.mass, fluid, nl.start, nl.index, s.hk, err)
-            relax_deficit(err, parts.rho0, fluid, s.tol, parts.deficit)
+                relax_deficit(err, parts.rho0, fluid, s.tol, parts.deficit, False)
         t6 = now_ns()
         phase[PHASE_CORRECTION] += t6 - t5
         # 4b. optional safety net: no fluid particle behind a wall face
@@ -189,9 +204,8 @@ def advance(parts, nl, s, cap, log, step, step_end):
         if s.clearance > 0.0 and s.faces.shape[0] > 0:
             guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
         # 5. velocity from displacement
-        _velocity_from_displacement(pos, pos_old, vel, dt, fluid)
+        ke, vmax, finite, inside = _finish_step(pos, pos_old, vel, parts.mass, dt, s.bounds, fluid)
         t = (k + 1) * dt
-        ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, fluid, s.bounds)
         log.time[k] = t
         log.dt[k] = dt
         log.iterations[k] = it

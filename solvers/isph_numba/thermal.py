@@ -70,11 +70,11 @@ import math
 import time
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..common.enthalpy import enthalpies, pack_properties, update_state
 from ..common.heat_conduction import FORM_KIRCHHOFF, FORMS, conduction_rate, kirchhoff
-from ..common.neighbours import build_list, build_neighbour_list, refresh
+from ..common.neighbours import build_list, nearest_within, with_rows
 from ..interface import FLUID, WALL, RunOutput, Scene
 
 THERMAL_ONLY_PHYSICS = frozenset({"heat_conduction", "solidification"})
@@ -143,38 +143,10 @@ def mirror_sources(pos, kind, conducting, faces, radius, static):
     return mirror, src, level
 
 
-@njit(cache=True)
 def _nearest_sources(pos, conducting, mirror, radius):
     """For each row with a finite mirror point, the conducting particle nearest
     it within ``radius`` (-1 if none)."""
-    n = pos.shape[0]
-    rows = np.nonzero(~np.isnan(mirror[:, 0]))[0]
-    cand = np.nonzero(conducting)[0]
-    src = -np.ones(n, np.int64)
-    if rows.shape[0] == 0 or cand.shape[0] == 0:
-        return src
-    m = cand.shape[0]
-    pts = np.empty((m + rows.shape[0], 2))
-    kinds = np.empty(m + rows.shape[0], np.int8)
-    for a in range(m):
-        pts[a] = pos[cand[a]]
-        kinds[a] = FLUID
-    for b in range(rows.shape[0]):
-        pts[m + b] = mirror[rows[b]]
-        kinds[m + b] = WALL
-    start, index = build_neighbour_list(pts, kinds, radius)
-    for b in range(rows.shape[0]):
-        row = m + b
-        best = radius * radius
-        for s in range(start[row], start[row + 1]):
-            a = index[s]
-            dx = pts[a, 0] - pts[row, 0]
-            dy = pts[a, 1] - pts[row, 1]
-            d2 = dx * dx + dy * dy
-            if d2 < best:
-                best = d2
-                src[rows[b]] = cand[a]
-    return src
+    return nearest_within(pos, conducting.astype(np.bool_), mirror, radius)
 
 
 @njit(cache=True)
@@ -209,11 +181,11 @@ def _wall_temperatures(T, k, c, law, prow, kind, conducting, src, level, wall_fi
                 active[j] = 0
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _potentials(T, law, prow, k_s, k_l, props, phi):
     """Kirchhoff potential of every row with a temperature and a law (NaN otherwise);
     a wall image uses the law (property row ``prow``) of the particle it mirrors."""
-    for i in range(T.shape[0]):
+    for i in prange(T.shape[0]):
         s = prow[i]
         if law[i] < 0 or not math.isfinite(T[i]):
             phi[i] = np.nan
@@ -221,43 +193,53 @@ def _potentials(T, law, prow, k_s, k_l, props, phi):
         phi[i] = kirchhoff(T[i], k_s[s], k_l[s], props[s, 0], props[s, 1])
 
 
-@njit(cache=True)
-def _mixture(f, conducting, k_s, k_l, props, k, c):
-    for i in range(f.shape[0]):
-        if not conducting[i]:
-            continue
+@njit(cache=True, parallel=True)
+def _mixture(f, rows, k_s, k_l, props, k, c):
+    for a in prange(rows.shape[0]):
+        i = rows[a]
         k[i] = f[i] * k_l[i] + (1.0 - f[i]) * k_s[i]
         c[i] = f[i] * props[i, 3] + (1.0 - f[i]) * props[i, 2]
+
+
+@njit(cache=True, parallel=True)
+def _add_heat(h, q, qf, qn, mass, dt, rows):
+    """h += dt q / m on the conducting rows; returns the wall heats of the step (fixed, insulated)."""
+    sf = 0.0
+    sn = 0.0
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        h[i] += dt * q[i] / mass[i]
+        sf += qf[i]
+        sn += qn[i]
+    return dt * sf, dt * sn
+
+
+@njit(cache=True, parallel=True)
+def _energy(h, mass, rows):
+    e = 0.0
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        e += mass[i] * h[i]
+    return e
 
 
 @njit(cache=True)
 def advance_enthalpy(n_steps, dt, pos, mass, rho, kind, conducting, src, level, wall_fixed, wall_T, mode, active,
                      props, k_s, k_l, law, prow, phi, h, T, f, k, c, rows, start, index, hk, form, q, qf, qn, acc):
-    """``n_steps`` forward-Euler steps of h; ``acc`` = [E, Q_fixed, Q_insulated]
-    (E recomputed at the end, Q accumulated)."""
-    n = pos.shape[0]
+    """``n_steps`` forward-Euler steps of h on the conducting ``rows``; ``acc`` = [E, Q_fixed,
+    Q_insulated] (E recomputed at the end, Q accumulated)."""
     for _ in range(n_steps):
-        _mixture(f, conducting, k_s, k_l, props, k, c)
+        _mixture(f, rows, k_s, k_l, props, k, c)
         _wall_temperatures(T, k, c, law, prow, kind, conducting, src, level, wall_fixed, wall_T, mode, active)
         if form == FORM_KIRCHHOFF:
             _potentials(T, law, prow, k_s, k_l, props, phi)
         conduction_rate(pos, mass, rho, k, c, T, conducting, active, wall_fixed, rows, start, index, hk, form,
                         law, phi, k_s, k_l, props, q, qf, qn)
-        sf = 0.0
-        sn = 0.0
-        for i in range(n):
-            if conducting[i]:
-                h[i] += dt * q[i] / mass[i]
-                sf += qf[i]
-                sn += qn[i]
-        acc[1] += dt * sf
-        acc[2] += dt * sn
+        df, dn = _add_heat(h, q, qf, qn, mass, dt, rows)
+        acc[1] += df
+        acc[2] += dn
         update_state(h, props, conducting, T, f)
-    e = 0.0
-    for i in range(n):
-        if conducting[i]:
-            e += mass[i] * h[i]
-    acc[0] = e
+    acc[0] = _energy(h, mass, rows)
 
 
 class Thermal:
@@ -315,19 +297,21 @@ class Thermal:
         k_max = np.maximum(k_s, k_l)[cond]
         self.dt_limit = float(opts["thermal_dt_factor"]) * hk * hk * float(np.min(rho[cond] * c_min / k_max))
         self.series = {name: [] for name in DIAGNOSTICS}
-        self.nl = None
+        self.rows = np.flatnonzero(self.conducting).astype(np.int32)     # the conducting rows
 
     def substeps(self, dt: float) -> int:
         return max(1, math.ceil(dt / self.dt_limit * (1 - 1e-12)))
 
     def thermal_list(self, pos, skin=0.0):
-        """Neighbour list for conduction (``common.neighbours.NeighbourList``, radius
-        2 h_k + ``skin``): conducting rows list every neighbour, walls only conducting
-        ones (frozen particles are conducting even when rigid).  Its fluid rows are the
-        conducting rows."""
-        return build_list(pos, self.thermal_kind(), 2.0 * self.hk + skin)
+        """A neighbour list for conduction alone (static scenes; radius 2 h_k + ``skin``):
+        conducting rows list every neighbour, walls only conducting ones."""
+        tk = self.pair_kind()
+        return build_list(pos, tk, 2.0 * self.hk + skin, tk)
 
-    def thermal_kind(self):
+    def pair_kind(self):
+        """The kinds to search pairs with: conducting particles (fluid or frozen, rigid or
+        not) as fluid, so that the moving flow's list (``common.neighbours.build_list``)
+        also holds the conduction's pairs (frozen-frozen, frozen-wall)."""
         return np.where(self.conducting.astype(bool), FLUID, WALL).astype(np.int8)
 
     def step(self, dt, pos, kind, nl, moving=False):
@@ -342,12 +326,11 @@ class Thermal:
     def _advance(self, n_sub, dt, pos, kind, nl):
         advance_enthalpy(n_sub, dt, pos, self.mass, self.rho, kind, self.conducting, self.src, self.level,
                          self.wall_fixed, self.wall_T, self.mode, self.active, self.props, self.k_s, self.k_l,
-                         self.law, self.prow, self.phi, self.h, self.T, self.f, self.k, self.c, nl.fluid, nl.start,
+                         self.law, self.prow, self.phi, self.h, self.T, self.f, self.k, self.c, self.rows, nl.start,
                          nl.index, self.hk, self.form, self.q, self.qf, self.qn, self.acc)
 
-    def compile(self, pos, kind, skin):
+    def compile(self, pos, kind, nl):
         """Compile (or load from the cache) the thermal step without taking one."""
-        nl = self.thermal_list(pos, skin)
         _nearest_sources(pos, self.conducting, self.mirror, 0.5 * self.d)
         e = self.acc[0]
         self._advance(0, 0.0, pos, kind, nl)
@@ -374,30 +357,24 @@ class Thermal:
             out[name] = a[:n_steps] if n_steps is not None else a
         return out
 
-    def advance_coupled(self, advance, k, k_out, nl, dt, pos, vel, kind, clock, skin):
+    def advance_coupled(self, advance, k, k_out, nl, dt, pos, vel, kind, clock):
         """Moving scenes: flow steps from ``k`` to ``k_out`` through ``advance(k, k + 1, nl)``
-        (the backend's compiled step loop), each followed by a thermal step on the
-        conduction list (built with ``skin`` and rebuilt, like the flow's, once a
-        conducting particle has moved more than half of it) and by the rigid-particle
-        update.  The flow list is rebuilt whenever a particle turned rigid or fluid.
-        Thermal work is timed as the ``thermal`` phase of ``clock``."""
-        rebuilds = 0
+        (the backend's compiled step loop), each followed by a thermal step on the flow's
+        own neighbour list (searched with :meth:`pair_kind`, so it holds the conduction's
+        pairs) and by the rigid-particle update, after which the list takes the new rows
+        (its pairs were searched with kinds that do not change).  Thermal work is timed as
+        the ``thermal`` phase of ``clock``."""
         status = 0
-        if self.nl is None:
-            self.nl = self.thermal_list(pos, skin)
-        no_bounds = np.array([-np.inf, np.inf, -np.inf, np.inf])
-        tkind = self.thermal_kind()
+        rebuilds = 0
         while k < k_out:
             status, k, nl, nr = advance(k, k + 1, nl)
             rebuilds += nr
             if status != 0:
                 break
             with clock.phase("thermal"):
-                _, _, self.nl = refresh(self.nl, pos, tkind, skin, no_bounds)
-                self.step(dt, pos, kind, self.nl, moving=True)
-                if self.update_rigid(kind, vel):
-                    nl = build_list(pos, kind, nl.radius)
-                    rebuilds += 1
+                self.step(dt, pos, kind, nl, moving=True)
+                if any(self.update_rigid(kind, vel)):
+                    nl = with_rows(nl, kind)
         return status, k, nl, rebuilds
 
     def frame(self, inv) -> dict[str, np.ndarray]:
@@ -414,19 +391,19 @@ class Thermal:
                 "wall_particles_without_mirror": int(np.sum((self.src < 0) & (self.conducting == 0)
                                                             & ~np.isnan(self.wall_T)))}
 
-    def update_rigid(self, kind, vel) -> int:
+    def update_rigid(self, kind, vel) -> tuple[int, int]:
         """Frozen (f < 1/2) conducting particles become rigid walls of the flow, melted
-        ones fluid again at rest; returns how many changed."""
+        ones fluid again at rest; returns how many froze and how many melted."""
         cond = self.conducting.astype(bool)
         frozen = cond & (self.f < 0.5)
         to_wall = frozen & (kind == FLUID)
         to_fluid = cond & ~frozen & (kind == WALL)
-        changed = int(to_wall.sum() + to_fluid.sum())
-        if changed:
+        n_wall, n_fluid = int(to_wall.sum()), int(to_fluid.sum())
+        if n_wall or n_fluid:
             kind[to_wall] = WALL
             kind[to_fluid] = FLUID
             vel[to_wall | to_fluid] = 0.0
-        return changed
+        return n_wall, n_fluid
 
 
 def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
@@ -461,7 +438,7 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
     n_sub = th.substeps(dt)
     k = 0
     t0 = time.perf_counter()
-    th.compile(pos, kind, 0.0)           # compile (or load) before the clock starts
+    th.compile(pos, kind, nl)            # compile (or load) before the clock starts
     compile_time = time.perf_counter() - t0
     wall0 = time.perf_counter()
     if out_steps[0] == 0:

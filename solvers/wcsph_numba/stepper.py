@@ -84,7 +84,7 @@ def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, phase):
     walls = nl.walls
     t0 = now_ns()
     tait_pressure(parts.rho, parts.rho0, parts.b, fluid, TAIT_GAMMA, parts.p)
-    extrapolate_wall_pressure(pos, parts.p, parts.rho, ones, walls, nl.start, nl.index, s.hk, gx, gy, parts.p)
+    extrapolate_wall_pressure(pos, parts.kind, parts.p, parts.rho, ones, walls, nl.start, nl.index, s.hk, gx, gy, parts.p)
     tait_density(parts.p, parts.rho0, parts.b, walls, TAIT_GAMMA, parts.rho)
     pressure_over_density2(parts.p, parts.rho, fluid, pr2)
     pressure_over_density2(parts.p, parts.rho, walls, pr2)

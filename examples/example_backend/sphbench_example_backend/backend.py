@@ -95,7 +95,7 @@ class ExampleWCSPH:
                 fl, wl, start, index = nl.fluid, nl.walls, nl.start, nl.index
                 gf = gravity_factor(t, float(scene.numerics.get("gravity_ramp_time", 0.0)))
                 tait_pressure(rho, rho0, b, fl, TAIT_GAMMA, p)
-                extrapolate_wall_pressure(pos, p, rho, ones, wl, start, index, hk, gf * g[0], gf * g[1], p)
+                extrapolate_wall_pressure(pos, kind, p, rho, ones, wl, start, index, hk, gf * g[0], gf * g[1], p)
                 tait_density(p, rho0, b, wl, TAIT_GAMMA, rho)
                 pressure_acceleration(pos, mass, p / rho ** 2, fl, start, index, hk, 1, acc)
                 if nu > 0:

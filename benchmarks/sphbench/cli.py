@@ -213,7 +213,7 @@ def cmd_gate(args) -> int:
 def cmd_perf(args) -> int:
     from .perf import run_perf
 
-    run_perf(quick=args.quick, repeats=args.repeats, against=args.against)
+    run_perf(quick=args.quick, repeats=args.repeats, against=args.against, max_fluid=args.max_fluid)
     print("written: reports/perf/perf.md, perf.json; history: reports/perf/history.csv")
     return 0
 
@@ -281,6 +281,8 @@ def main(argv: list[str] | None = None) -> int:
     pf.add_argument("--repeats", type=int, default=3, help="runs of each measurement, the median reported (default 3)")
     pf.add_argument("--against", default=None, metavar="REV",
                     help="also measure this git revision, alternating with the checkout, and print the ratios")
+    pf.add_argument("--max-fluid", type=float, default=1e6,
+                    help="the largest scaling tank, in fluid particles (default 1e6)")
     pf.set_defaults(func=cmd_perf)
     ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
     ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")

@@ -45,7 +45,7 @@ OUT = REPO / "reports" / "perf"
 SCALING = {1e4: 71, 1e5: 224, 1e6: 707}
 
 
-def probes(quick: bool) -> list[tuple[str, dict]]:
+def probes(quick: bool, max_fluid: float = 1e6) -> list[tuple[str, dict]]:
     """(label, probe spec) of every measurement."""
     out = []
     for backend in ("isph-numba", "wcsph-numba"):
@@ -54,7 +54,7 @@ def probes(quick: bool) -> list[tuple[str, dict]]:
                         {"kind": "throughput", "case": "dam_break", "sweep": {"resolution": 20},
                          "warmup_sweep": {"resolution": 10}, "backend": backend, "threads": threads}))
     for target, res in SCALING.items():
-        if quick and target > 1e5:
+        if target > (1e5 if quick else max_fluid):
             continue
         for backend in ("isph-numba", "wcsph-numba"):
             out.append((f"scaling {backend} {target:.0e} fluid",
@@ -122,7 +122,7 @@ def _median(runs: list[dict]) -> dict:
 
 
 def run_perf(quick: bool = False, repeats: int = 3, against: str | None = None, out_dir: Path = OUT,
-             stream=sys.stdout) -> dict:
+             stream=sys.stdout, max_fluid: float = 1e6) -> dict:
     trees: list[tuple[str, Path | None]] = [("current", None)]
     ctx = _worktree(against) if against else None
     if ctx is not None:
@@ -130,7 +130,7 @@ def run_perf(quick: bool = False, repeats: int = 3, against: str | None = None, 
     results: dict = {"measurements": {}, "startup": {}, "revision": git_revision(), "against": against,
                      "environment": environment(), "quick": quick}
     try:
-        for label, spec in probes(quick):
+        for label, spec in probes(quick, max_fluid):
             n = 1 if (spec["kind"] == "case" or spec.get("target", 0) >= 1e6) else repeats
             runs: dict[str, list[dict]] = {name: [] for name, _ in trees}
             for _ in range(n):

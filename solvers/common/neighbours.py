@@ -43,14 +43,14 @@ CELLS_PER_RADIUS = 2
 GATHER_CHUNKS = 64
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _grid(pos, cell):
     """(xmin, ymin, 1/cell, nx, ny) of the cell grid covering ``pos``."""
     xmin = pos[0, 0]
     ymin = pos[0, 1]
     xmax = xmin
     ymax = ymin
-    for i in range(pos.shape[0]):
+    for i in prange(pos.shape[0]):
         xmin = min(xmin, pos[i, 0])
         xmax = max(xmax, pos[i, 0])
         ymin = min(ymin, pos[i, 1])

@@ -7,9 +7,10 @@ compilation is never in a timed figure; each is the median of ``--repeats`` runs
 * **throughput**: the dam break at a/dx = 20 (2,592 particles, 800 fluid) per backend
   on 1 and 2 threads: solver wall time, particle-steps per second (all particles,
   and fluid only), the speed-up from 1 to 2 threads;
-* **scaling**: hydrostatic tanks of about 1e4, 1e5 and 1e6 fluid particles, 200 of
-  the case's time steps, 2 threads: the cost per fluid particle-step and the memory
-  per particle (peak RSS over the RSS after the warm-up, divided by the particles);
+* **scaling**: hydrostatic tanks of about 1e4, 1e5 and 1e6 fluid particles, about 200
+  time steps (200 of the case's dt for isph-numba, 60 for wcsph-numba, whose adaptive
+  step is about a third of it), 2 threads: the cost per fluid particle-step and the
+  memory per particle (peak RSS over the RSS after the warm-up, divided by the particles);
 * **start-up**: a tiny run with an empty numba cache (cold: compilation included)
   and with the cache filled (cached): process wall time, and compilation alone;
 * **cases**: the wall time of the dam break at a/dx = 40, the seed's slope at
@@ -56,10 +57,12 @@ def probes(quick: bool, max_fluid: float = 1e6) -> list[tuple[str, dict]]:
     for target, res in SCALING.items():
         if target > (1e5 if quick else max_fluid):
             continue
-        for backend in ("isph-numba", "wcsph-numba"):
+        for backend, steps in (("isph-numba", 200), ("wcsph-numba", 60)):
+            # (wcsph-numba's adaptive step is about a third of the case's dt: 60 of those is
+            # about 200 of its own)
             out.append((f"scaling {backend} {target:.0e} fluid",
                         {"kind": "scaling", "case": "hydrostatic", "sweep": {"resolution": res},
-                         "warmup_sweep": {"resolution": 10}, "backend": backend, "threads": 2, "steps": 200,
+                         "warmup_sweep": {"resolution": 10}, "backend": backend, "threads": 2, "steps": steps,
                          "target": target}))
     if not quick:
         for label, case, sweep in (("dam break a/dx = 40", "dam_break", {"resolution": 40}),

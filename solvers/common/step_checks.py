@@ -9,7 +9,7 @@ messages by the backend.
 """
 import math
 
-from numba import njit
+from numba import njit, prange
 
 from ..interface import FLUID
 
@@ -27,24 +27,24 @@ def outside_bounds(pos, kind, bounds):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def fluid_stats(pos, vel, mass, rows, bounds):
     """(kinetic energy [J m-1], largest speed [m s-1], all finite, all inside the bounds)
     over the rows given (the fluid rows)."""
     ke = 0.0
     vmax = 0.0
-    finite = True
-    inside = True
-    for a in range(rows.shape[0]):
+    bad = 0
+    out = 0
+    for a in prange(rows.shape[0]):
         i = rows[a]
         u = vel[i, 0]
         v = vel[i, 1]
         s2 = u * u + v * v
-        if not (math.isfinite(s2) and math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1])):
-            finite = False
-            continue
-        ke += 0.5 * mass[i] * s2
-        vmax = max(vmax, math.sqrt(s2))
-        if pos[i, 0] < bounds[0] or pos[i, 0] > bounds[1] or pos[i, 1] < bounds[2] or pos[i, 1] > bounds[3]:
-            inside = False
-    return ke, vmax, finite, inside
+        if math.isfinite(s2) and math.isfinite(pos[i, 0]) and math.isfinite(pos[i, 1]):
+            ke += 0.5 * mass[i] * s2
+            vmax = max(vmax, math.sqrt(s2))
+            if pos[i, 0] < bounds[0] or pos[i, 0] > bounds[1] or pos[i, 1] < bounds[2] or pos[i, 1] > bounds[3]:
+                out += 1
+        else:
+            bad += 1
+    return ke, vmax, bad == 0, out == 0

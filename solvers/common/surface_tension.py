@@ -475,6 +475,12 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, rows
         acc[i, 1] = 2.0 * pl / rho[i] * gy
 
 
+@njit(cache=True)
+def _layer_rows(kind, flags):
+    """The fluid rows of the outermost layer (int32)."""
+    return np.flatnonzero((kind == FLUID) & (flags != 0)).astype(np.int32)
+
+
 @njit(cache=True, parallel=True)
 def surface_chain(pos, kind, flags, normal, start, index, hk, side):
     """The surface polygon of the outermost layer: for every layer particle, its nearest
@@ -484,8 +490,9 @@ def surface_chain(pos, kind, flags, normal, start, index, hk, side):
     for i in prange(kind.shape[0]):
         side[i, 0] = -1
         side[i, 1] = -1
-        if kind[i] != FLUID or flags[i] == 0:
-            continue
+    layer = _layer_rows(kind, flags)     # the work is on the layer: share it among the threads
+    for a in prange(layer.shape[0]):
+        i = layer[a]
         tx = -normal[i, 1]
         ty = normal[i, 0]
         best_a = support
@@ -556,8 +563,9 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
     for i in prange(kind.shape[0]):
         acc[i, 0] = 0.0
         acc[i, 1] = 0.0
-        if kind[i] != FLUID or flags[i] == 0:
-            continue
+    layer = _layer_rows(kind, flags)
+    for a in prange(layer.shape[0]):
+        i = layer[a]
         fx = 0.0
         fy = 0.0
         edges = 0

@@ -98,17 +98,37 @@ def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, phase):
     phase[PHASE_RATES] += t1 - t0
     if cap.on:
         capillary_acceleration(pos, parts.kind, parts.mass, parts.rho, nl, s.hk, s.grad_mode, cap)
-    amax = 0.0
-    for a in range(fluid.shape[0]):
-        i = fluid[a]
-        acc[i, 0] += gx
-        acc[i, 1] += gy
-        if cap.on:
-            acc[i, 0] += cap.acc[i, 0]
-            acc[i, 1] += cap.acc[i, 1]
-        amax = max(amax, math.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1]))
-    phase[PHASE_SURFACE] += now_ns() - t1
+    t2 = now_ns()
+    phase[PHASE_SURFACE] += t2 - t1
+    amax = _add_body_forces(acc, gx, gy, cap.on, cap.acc, fluid)
+    phase[PHASE_RATES] += now_ns() - t2
     return amax
+
+
+@njit(cache=True, parallel=True)
+def _add_body_forces(acc, gx, gy, has_ext, ext, fluid):
+    """acc += g (+ ext, the capillary force, when on) on the fluid rows; returns max |acc|."""
+    amax = 0.0
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
+        ax = acc[i, 0] + gx
+        ay = acc[i, 1] + gy
+        if has_ext:
+            ax += ext[i, 0]
+            ay += ext[i, 1]
+        acc[i, 0] = ax
+        acc[i, 1] = ay
+        amax = max(amax, math.sqrt(ax * ax + ay * ay))
+    return amax
+
+
+@njit(cache=True, parallel=True)
+def _max_density_error(rho, rho0, fluid):
+    emax = 0.0
+    for a in prange(fluid.shape[0]):
+        i = fluid[a]
+        emax = max(emax, abs(rho[i] / rho0[i] - 1.0))
+    return emax
 
 
 @njit(cache=True)
@@ -233,10 +253,7 @@ def advance(parts, nl, s, cap, log, t, t_end, step):
         phase[PHASE_NEIGHBOURS] += t4 - t3
         t = t_end if code == DT_OUTPUT and dt == remaining else t + dt
         ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, nl.fluid, s.bounds)
-        emax = 0.0
-        for a in range(nl.fluid.shape[0]):
-            i = nl.fluid[a]
-            emax = max(emax, abs(rho[i] / parts.rho0[i] - 1.0))
+        emax = _max_density_error(rho, parts.rho0, nl.fluid)
         log.time[k] = t
         log.dt[k] = dt
         log.binding[k] = code

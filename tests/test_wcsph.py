@@ -15,7 +15,7 @@ from sphbench.solvers.common.neighbours import build_neighbour_list, fluid_rows
 from sphbench.solvers.common.pressure_gradient import pressure_acceleration
 from sphbench.solvers.common.viscosity import viscous_acceleration
 from sphbench.solvers.conformance import scenes
-from sphbench.solvers.interface import FLUID, WALL, BackendOptionError
+from sphbench.solvers.interface import FLUID, BackendOptionError
 from sphbench.solvers.wcsph_numba.backend import WCSPHNumba
 from sphbench.solvers.wcsph_numba.pair_rates import pair_rates
 
@@ -27,7 +27,6 @@ def test_tait_pressure_linearises_to_c0_squared_and_inverts():
     b = RHO0 * c0 ** 2 / TAIT_GAMMA
     e = np.array([-1e-4, 0.0, 1e-4, 0.01, 0.05])
     rho = RHO0 * (1 + e)
-    kind = np.full(len(e), FLUID, np.int8)
     p = np.zeros(len(e))
     rows = np.arange(len(e), dtype=np.int32)
     tait_pressure(rho, np.full(len(e), RHO0), np.full(len(e), b), rows, TAIT_GAMMA, p)

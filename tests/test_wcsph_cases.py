@@ -3,7 +3,6 @@ default test run: the hydrostatic tank within the case's gates, the dam-break fr
 against Martin & Moyce (the case's gate bound), and the slope with surface tension
 (through the unregistered subclass that declares it)."""
 import dataclasses
-import os
 
 import numpy as np
 import pytest
@@ -61,8 +60,8 @@ def test_dam_break_front_follows_martin_and_moyce_at_coarse_resolution(dam_break
     assert np.all(ds["front_Z"].values <= martin_moyce.ritter_front(ds["front_T"].values) + 0.05)
 
 
-@pytest.mark.skipif(not os.environ.get("SPHBENCH_SLOW_TESTS"), reason="set SPHBENCH_SLOW_TESTS=1 (about 2 min)")
 def test_dam_break_front_within_the_case_gate_at_20(tmp_path):
+    # (was opt-in at about 2 min; 5 s on two cores since the speed work)
     run = load_case("dam_break").runs({"resolution": 20})[0]
     res = run_one(run, "wcsph-numba", out_dir=tmp_path, progress=False)
     assert res.status == "ok", res.message

@@ -30,7 +30,6 @@ import csv
 import datetime as _dt
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile

@@ -65,9 +65,10 @@ class ISPHNumba(Backend):
         "compression_rate_limit": (None, "under-dense particles may not be compressed beyond the tolerance per step (true/false)"),
         "correction_alpha": (1.0, "fictitious step dt* = alpha h_k / c (stable up to ~1.5 with support 2h)"),
         "max_correction_iterations": (500, "iteration cap; reaching it stops the run with a diagnostic"),
-        "time_integrator": (None, "explicit terms: 'jameson-rk4' (the seed's four stages), 'euler' (one stage) "
-                            "or 'auto' (Euler where dt is inside Euler's viscous limit 0.125 h_k^2/nu, four stages "
-                            "where it is not)"),
+        "time_integrator": (None, "explicit terms: 'jameson-rk4' (the seed's four stages), 'jameson-rk2' (its "
+                            "last two, 1/2 and 1), 'euler' (one stage) or 'auto' (four stages where dt is beyond "
+                            "Euler's viscous limit 0.125 h_k^2/nu; else two with surface tension, one without: see "
+                            "variants.py)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings"),
         "curvature_fit_radius": (8.0, "surface tension: radius of the circle fit's neighbourhood, in spacings"),
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free drops "
@@ -104,7 +105,7 @@ class ISPHNumba(Backend):
         opts.update(resolve_variant(given))
         _check_choice(opts, "correction", ("one-sided", "two-sided"))
         _check_choice(opts, "surface_density", tuple(_SURFACE_MODES))
-        _check_choice(opts, "time_integrator", ("auto", "jameson-rk4", "euler"))
+        _check_choice(opts, "time_integrator", ("auto", *_INTEGRATORS.values()))
         _check_choice(opts, "pressure_kernel_gradient", tuple(_GRAD_MODES))
         _check_choice(opts, "pressure_output", ("particle", "kernel-average"))
         _check_choice(opts, "capillary_net_force", ("keep", "remove"))
@@ -180,11 +181,12 @@ class ISPHNumba(Backend):
         av_c = alpha * hk / (math.sqrt(2.0) * dt)   # sound speed of one correction pass per step
         nu_art = av_alpha * av_c * hk / 8.0        # the artificial viscosity's kinematic viscosity [m2 s-1]
         nu_max = float(nu.max()) if viscous else 0.0
-        rk4 = _use_rk4(opts["time_integrator"], dt, hk, nu_max + nu_art)
+        stages = _explicit_stages(opts["time_integrator"], dt, hk, nu_max + nu_art,
+                                  "surface_tension" in scene.physics)
         surface_on = "free_surface" in scene.physics
         settings = StepSettings(
             dt=dt, gx=float(gx), gy=float(gy), gravity_ramp=ramp, hk=hk, skin=skin,
-            bounds=np.array(scene.bounds, dtype=np.float64), viscous=viscous, rk4=rk4,
+            bounds=np.array(scene.bounds, dtype=np.float64), viscous=viscous, stages=stages,
             av_alpha=av_alpha, av_c=av_c, alpha=alpha, tol=tol,
             min_iterations=int(opts["min_correction_iterations"]),
             max_iterations=int(opts["max_correction_iterations"]),
@@ -308,7 +310,7 @@ class ISPHNumba(Backend):
             "wall_guard_moves_total": int(log.guard_moves[:k].sum()),
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
-            "explicit_integrator": "jameson-rk4" if rk4 else "euler",
+            "explicit_integrator": _INTEGRATORS[stages],
             "viscous_number": dt * (nu_max + nu_art) / hk ** 2,
             "artificial_viscosity_m2_s": nu_art,
             "artificial_to_physical_viscosity": nu_art / nu_max if nu_max > 0 else float("inf") if nu_art > 0 else 0.0,
@@ -378,10 +380,14 @@ def _dt_limits(hk, nu_max, g, vmax, nu_art) -> dict[str, float]:
     }
 
 
-def _use_rk4(choice: str, dt: float, hk: float, nu: float) -> bool:
-    """The explicit terms' integrator: 'jameson-rk4' (the seed's four stages), 'euler' (one
-    stage), or 'auto': Euler where dt is inside its viscous limit 0.125 h_k^2 / nu
-    (physical plus artificial viscosity), the four stages only where that limit binds."""
-    if choice == "auto":
-        return nu > 0.0 and dt > VISCOUS_EULER_LIMIT * hk * hk / nu
-    return choice == "jameson-rk4"
+_INTEGRATORS = {4: "jameson-rk4", 2: "jameson-rk2", 1: "euler"}
+
+
+def _explicit_stages(choice: str, dt: float, hk: float, nu: float, tension: bool) -> int:
+    """Stages of the explicit terms: 'jameson-rk4' (the seed's four), 'jameson-rk2' (the last
+    two of the same scheme, a = 1/2, 1: second order), 'euler' (one), or 'auto'."""
+    if choice != "auto":
+        return {v: k for k, v in _INTEGRATORS.items()}[choice]
+    if nu > 0.0 and dt > VISCOUS_EULER_LIMIT * hk * hk / nu:
+        return 4           # only the four stages reach beyond Euler's viscous limit
+    return 2 if tension else 1

@@ -46,7 +46,7 @@ class StepSettings(NamedTuple):
     skin: float                # Verlet skin [m]
     bounds: np.ndarray         # (xmin, xmax, ymin, ymax) [m]
     viscous: bool              # the viscosity module is on
-    rk4: bool                  # Jameson-Baker four stages for the explicit terms (else forward Euler)
+    stages: int                # stages of the explicit terms: 4 (Jameson-Baker), 2 (its last two), 1 (Euler)
     av_alpha: float            # artificial viscosity (0 = off)
     av_c: float                # its sound speed [m s-1]
     alpha: float               # fictitious step dt* = alpha hk / c

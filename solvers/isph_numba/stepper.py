@@ -10,11 +10,12 @@ One step of length dt (positions r, velocities v at t^(n-1)):
 1. explicit terms (gravity, surface tension, Morris viscosity, optional artificial viscosity)
    advance v with positions frozen, by the Jameson-Baker four-stage
    Runge-Kutta scheme  v^(k) = v^(0) + a_k dt F(v^(k-1)),  a_k = 1/4, 1/3, 1/2, 1
-   (``StepSettings.rk4``; it is 4th-order accurate for these terms, which are
+   (``StepSettings.stages`` = 4; it is 4th-order accurate for these terms, which are
    linear in v, and its stability interval on the negative real axis is
    [-2.785, 0] instead of forward Euler's [-2, 0], which is what lets the
-   seed run close to the viscous limit), or by forward Euler (one pass instead
-   of four; the backend chooses it where dt is inside Euler's viscous limit);
+   seed run close to the viscous limit), by its last two stages (1/2, 1: second
+   order, two passes), or by forward Euler (one pass); the backend chooses (option
+   ``time_integrator``, ``variants.py`` for the measured reasons);
 2. inertial move, eq. (5): r* = r + v dt;
 3. free-surface detection at r*, eq. (10);
 4. density homogenisation, eqs. (6)-(8) (``density_correction``);
@@ -157,7 +158,7 @@ def advance(parts, nl, s, cap, log, step, step_end):
         phase[PHASE_SURFACE] += t2 - t1
         # 1. explicit terms, and (with the last stage) 2. the inertial move
         if s.viscous or s.av_alpha > 0.0:
-            stages = RK_STAGES if s.rk4 else RK_STAGES[3:]
+            stages = RK_STAGES[4 - s.stages:]
             for q in range(stages.shape[0]):
                 viscous_acceleration(pos, vel, parts.mass, rho, parts.mu, kind, fluid, nl.start, nl.index, s.hk,
                                      s.av_alpha, s.av_c, acc)

@@ -60,8 +60,14 @@ VARIANTS = {
         # diagnostic (wall_guard_moves) of how often the kernel wall alone let one through
         "wall_clearance": 0.25,
         # the explicit terms by forward Euler (one neighbour pass) where dt is inside its
-        # viscous limit, the seed's four stages where it is not: the viscous number
-        # dt nu / h_k^2 of the cases is 0.002-0.04 against Euler's limit 0.125
+        # viscous limit and the case has no surface tension (the viscous number dt nu / h_k^2
+        # of the cases is 0.002-0.04 against Euler's limit 0.125; hydrostatic at 40: pressure
+        # L2 0.577 % against 0.574 % with four stages), by the last two of the seed's stages
+        # (1/2, 1) with surface tension, and by all four where dt is beyond Euler's limit.
+        # With surface tension one stage is not enough: the later stages let viscosity act
+        # on the capillary impulse within the step (a term dt^2/2 A f_cap), and the drop at
+        # rest at R0 = 10 d came out at -5.2 % of gamma/R with Euler, -0.1 % with two
+        # stages, -1.0 % with four (background current Ca 0.0073, 0.0032, 0.0030)
         "time_integrator": "auto",
     },
 }

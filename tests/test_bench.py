@@ -255,7 +255,17 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
     args = ["--cases", str(case_files[0]), "--backends", "isph-numba", "--runs-dir", str(runs), "--baselines", str(baselines)]
     assert cli.main(["gate", *args]) == 0                     # no baselines yet: "new", not a failure
     assert "new" in capsys.readouterr().out
-    assert cli.main(["gate", "--bless", *args]) == 0
+    # results made by an uncommitted tree are refused as baselines (as the tests' own results
+    # are when they run on a working copy): say so, bless nothing, exit non-zero
+    for path in runs.rglob("*.nc"):
+        with xr.open_dataset(path) as ds:
+            ds = ds.load()
+        ds.attrs["git_revision"] = "0123456789ab+dirty"
+        ds.to_netcdf(path)
+    assert cli.main(["gate", "--bless", *args]) == cli.EXIT_GATE
+    assert "uncommitted tree" in capsys.readouterr().out
+    assert gates.load_baselines(baselines)[1] == {}
+    assert cli.main(["gate", "--bless", "--allow-dirty", *args]) == 0
     blessed = gates.load_baselines(baselines)[1]
     assert set(blessed) == {("tiny_tank", "tiny_tank[resolution=8]", "isph-numba"),
                             ("tiny_tank", "tiny_tank[resolution=6]", "isph-numba")}

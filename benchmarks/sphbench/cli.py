@@ -196,10 +196,11 @@ def cmd_gate(args) -> int:
         print(f"sphbench: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     if args.bless:
-        for line in gates.bless(points, runs_dir, baselines):
+        said, refused = gates.bless(points, runs_dir, baselines, allow_dirty=args.allow_dirty)
+        for line in said:
             print(line)
         print(f"baselines: {baselines}")
-        return 0
+        return EXIT_GATE if refused else 0
     checks = gates.check(points, runs_dir, baselines)
     print(gates.table(checks))
     failed = [c for c in checks if c.failed]
@@ -275,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
             b.add_argument("--baselines", default=None, help="baselines file (default benchmarks/baselines.toml)")
             b.add_argument("--bless", action="store_true",
                            help="write the latest results of the matrix as the baselines (other points kept)")
+            b.add_argument("--allow-dirty", action="store_true",
+                           help="bless results made by an uncommitted tree too (tests, experiments)")
             b.set_defaults(func=cmd_gate)
     pf = sub.add_parser("perf", help="the performance benchmark (reports/perf/perf.md)")
     pf.add_argument("--quick", action="store_true", help="the smaller set: no 1e6-particle tank, no full cases")

@@ -171,17 +171,26 @@ def check(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES
     return out
 
 
-def bless(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES) -> list[str]:
-    """Write the latest results of ``points`` as their baselines; returns what was done per point."""
+def bless(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES,
+          allow_dirty: bool = False) -> tuple[list[str], int]:
+    """Write the latest results of ``points`` as their baselines; returns what was done per point
+    and how many points were refused.  A result made by an uncommitted tree (revision
+    ``<rev>+dirty``) is refused unless ``allow_dirty``: a baseline must be reproducible from
+    a commit."""
     tol, base = load_baselines(baselines)
     found = _latest_for(points, runs_dir)
     now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-    said = []
+    said, refused = [], 0
     for p in points:
         key = (p.case, p.run.run_id, p.backend)
         res = found.get(key)
         if res is None or res.status != "ok":
             said.append(f"{p.label}: not blessed ({'no result' if res is None else 'status ' + res.status})")
+            continue
+        if res.revision.endswith("+dirty") and not allow_dirty:
+            refused += 1
+            said.append(f"{p.label}: not blessed: {res.path.name} was made by an uncommitted tree "
+                        f"(revision {res.revision}); commit, run it again, then bless")
             continue
         metrics = {m: res.metrics[m] for m in checked_metrics(p.run.case) if m in res.metrics}
         try:
@@ -192,7 +201,7 @@ def bless(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES
                      "result": rel, "blessed_utc": now, "metrics": metrics}
         said.append(f"{p.label}: blessed {len(metrics)} metrics from {res.path.name} (revision {res.revision[:12]})")
     write_baselines(tol, base, baselines)
-    return said
+    return said, refused
 
 
 def table(checks: list[Check]) -> str:

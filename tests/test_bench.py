@@ -491,3 +491,18 @@ def test_the_costliest_runs_are_submitted_first_by_the_backends_own_estimate(mon
     wc = dict(submitted)["hydrostatic[resolution=40] on wcsph-numba"]
     ic = dict(submitted)["hydrostatic[resolution=40] on isph-numba"]
     assert wc > 3 * ic
+
+
+def test_a_signed_error_gated_from_both_sides_regresses_away_from_zero():
+    # a pressure jump's relative error, bounded by max 0.05 and min -0.05: from +0.2 % to -0.7 %
+    # is worse (farther from zero) although it went down, from -1.0 % to -0.1 % is better
+    from types import SimpleNamespace
+    case = SimpleNamespace(gates=[{"metric": "jump", "max": 0.05}, {"metric": "jump", "min": -0.05},
+                                  {"metric": "crossings", "max": 0}, {"metric": "drift", "min": -15.0}],
+                           primary_metric="front")
+    worse = gates.checked_metrics(case)
+    assert worse == {"jump": "away", "crossings": "up", "drift": "down", "front": "up"}
+    assert gates._worsening("away", 0.002, -0.007) > 0
+    assert gates._worsening("away", -0.010, -0.001) < 0
+    assert gates._worsening("up", 0.002, -0.007) < 0        # what a one-sided reading said
+    assert gates._worsening("down", -8.6, -9.0) > 0

@@ -10,7 +10,8 @@ metric -- gets a verdict:
 * ``REGRESSION``  it moved the wrong way from its baseline by more than the
   tolerance: ``|now - baseline| > max(relative * |baseline|, absolute)``,
   "the wrong way" being up for a metric with a ``max`` gate or the primary
-  (error) metric, down for one with only a ``min`` gate;
+  (error) metric, down for one with only a ``min`` gate, and away from zero
+  for a signed error gated from both sides (``|now| - |baseline|``);
 * ``improved``    it moved the right way by more than the tolerance (bless it);
 * ``ok``          within the tolerance; ``new``: no baseline yet.
 
@@ -116,13 +117,22 @@ def write_baselines(tolerance: dict, points: dict[tuple, dict], path: Path = BAS
 # ---------------------------------------------------------------- checking
 
 def checked_metrics(case) -> dict[str, str]:
-    """metric -> the direction that is worse ("up" or "down")."""
-    out = {}
+    """metric -> the direction that is worse: "up", "down", or "away" (a signed error bounded
+    from both sides, such as a pressure jump's relative error: worse is farther from zero)."""
+    sides: dict[str, set] = {}
     for g in case.gates:
-        out.setdefault(g["metric"], "up" if "max" in g else "down")
+        sides.setdefault(g["metric"], set()).update(k for k in ("max", "min") if k in g)
+    out = {m: "away" if s == {"max", "min"} else "up" if "max" in s else "down" for m, s in sides.items()}
     if case.primary_metric:
         out.setdefault(case.primary_metric, "up")
     return out
+
+
+def _worsening(worse: str, baseline: float, now: float) -> float:
+    """How much worse ``now`` is than ``baseline`` (negative: better)."""
+    if worse == "away":
+        return abs(now) - abs(baseline)
+    return (now - baseline) if worse == "up" else (baseline - now)
 
 
 def _latest_for(points: list[MatrixPoint], runs_dir: Path) -> dict[tuple, ResultFile]:
@@ -159,7 +169,7 @@ def check(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES
             if not math.isfinite(b):
                 out.append(Check(*key, metric, b, now, "new", "no baseline: `sphbench gate --bless`"))
                 continue
-            delta = (now - b) if worse == "up" else (b - now)
+            delta = _worsening(worse, b, now)
             band = max(tol["relative"] * abs(b), tol["absolute"])
             if not math.isfinite(now) or delta > band:
                 verdict = "REGRESSION"

@@ -11,6 +11,7 @@ compilation is never in a timed figure; each is the median of ``--repeats`` runs
   time steps (200 of the case's dt for isph-numba, 60 for wcsph-numba, whose adaptive
   step is about a third of it), 2 threads: the cost per fluid particle-step and the
   memory per particle (peak RSS over the RSS after the warm-up, divided by the particles);
+  the 1e5 tank also on one thread (the speed-up of the second core on a large scene);
 * **start-up**: a tiny run with an empty numba cache (cold: compilation included)
   and with the cache filled (cached): process wall time, and compilation alone;
 * **cases**: the wall time of the dam break at a/dx = 40, the seed's slope at
@@ -63,6 +64,12 @@ def probes(quick: bool, max_fluid: float = 1e6) -> list[tuple[str, dict]]:
                         {"kind": "scaling", "case": "hydrostatic", "sweep": {"resolution": res},
                          "warmup_sweep": {"resolution": 10}, "backend": backend, "threads": 2, "steps": steps,
                          "target": target}))
+            if target == 1e5 and not quick:
+                # the same tank on one thread: the speed-up of the second core on a large scene
+                out.append((f"one thread {backend} 1e+05 fluid",
+                            {"kind": "scaling", "case": "hydrostatic", "sweep": {"resolution": res},
+                             "warmup_sweep": {"resolution": 10}, "backend": backend, "threads": 1,
+                             "steps": steps, "target": target}))
     if not quick:
         for label, case, sweep in (("dam break a/dx = 40", "dam_break", {"resolution": 40}),
                                    ("slope 19.5 deg, d = 0.5 mm", "slope", {"theta_deg": 19.5, "paper_dt": 0}),
@@ -210,11 +217,16 @@ def markdown(results: dict) -> str:
             row += [f"{o['solver_s']:.2f}", f"{o['solver_s'] / m['solver_s']:.2f}x"]
         lines.append("| " + " | ".join(str(x) for x in row) + " |")
     meas = results["measurements"]
-    lines += ["", "Thread speed-up (dam break a/dx = 20, 1 -> 2 threads):"]
+    lines += ["", "Thread speed-up (1 -> 2 threads; dam break a/dx = 20 unless said):"]
     for backend in ("isph-numba", "wcsph-numba"):
         one, two = meas.get(f"throughput {backend} 1 thread"), meas.get(f"throughput {backend} 2 threads")
         if one and two:
             lines.append(f"- {backend}: {one['current']['solver_s'] / two['current']['solver_s']:.2f}x")
+    for backend in ("isph-numba", "wcsph-numba"):
+        one, two = meas.get(f"one thread {backend} 1e+05 fluid"), meas.get(f"scaling {backend} 1e+05 fluid")
+        if one and two:
+            lines.append(f"- {backend}, tank of 1e5 fluid particles: "
+                         f"{one['current']['solver_s'] / two['current']['solver_s']:.2f}x")
     scal = {k: v["current"] for k, v in meas.items() if k.startswith("scaling")}
     for backend in ("isph-numba", "wcsph-numba"):
         costs = [m["ns_per_fluid_particle_step"] for k, m in scal.items() if backend in k]

@@ -192,8 +192,36 @@ class SimulationBlowUp(BackendError):
         self.time = time
 
 
+class RunInterrupted(SimulationBlowUp):
+    """The harness asked the run to stop (SIGINT, SIGTERM): raised by the progress
+    callback; a backend that catches it (:func:`stop_requested`) raises it again with
+    ``partial``, its frames so far, and the harness writes them (``status = "interrupted"``)."""
+
+    def __init__(self, message: str, partial: RunOutput | None = None, time: float | None = None,
+                 signum: int | None = None):
+        super().__init__(message, partial, time)
+        self.signum = signum
+
+    def with_partial(self, partial: RunOutput) -> "RunInterrupted":
+        self.partial = partial
+        return self
+
+
 ProgressCallback = Callable[[float, float, str], None]
-"""``progress(t, end_time, message)``, called by a backend now and then."""
+"""``progress(t, end_time, message)``, called by a backend now and then (at least once per
+output frame): it may raise :class:`RunInterrupted` to stop the run."""
+
+
+def stop_requested(progress: ProgressCallback | None, t: float, end: float, message: str = "") -> RunInterrupted | None:
+    """Report progress; returns the :class:`RunInterrupted` the harness raised to stop the
+    run (the backend then stops, and raises it ``with_partial`` its output), else None."""
+    if progress is None:
+        return None
+    try:
+        progress(t, end, message)
+    except RunInterrupted as exc:
+        return exc
+    return None
 
 
 class Backend:

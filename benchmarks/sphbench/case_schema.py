@@ -61,6 +61,8 @@ class Key:
     exclusive_minimum: float | None = None
     maximum: float | None = None
     choices: tuple | None = None
+    pattern: str | None = None          # a string must match it whole (re.fullmatch)
+    pattern_doc: str = ""               # what the pattern allows, in words
 
 
 PHYSICS_MODULES = ("gravity", "viscosity", "free_surface", "surface_tension",
@@ -68,7 +70,9 @@ PHYSICS_MODULES = ("gravity", "viscosity", "free_surface", "surface_tension",
 
 SECTIONS: dict[str, dict[str, Key]] = {
     "case": {
-        "name": Key(STRING, "case identifier (the file's stem by convention)", required=True),
+        "name": Key(STRING, "case identifier (the file's stem by convention; it names the results' folder)",
+                    required=True, pattern=r"[A-Za-z][A-Za-z0-9_-]{0,63}",
+                    pattern_doc="a letter, then up to 63 letters, digits, '_' or '-'"),
         "description": Key(STRING, "one paragraph: what the case checks", default=""),
         "reference": Key(STRING, "comparison module in sphbench.metrics (e.g. 'hydrostatic')", default=""),
         "default_backend": Key(STRING, "backend used when none is asked for", default="isph-numba"),
@@ -178,7 +182,8 @@ def describe() -> str:
     for section, keys in SECTIONS.items():
         lines.append(f"[{section}]")
         for name, key in keys.items():
-            lines.append(f"  {name:20s} {key.kind:16s} {key.doc}" + (" (required)" if key.required else ""))
+            lines.append(f"  {name:20s} {key.kind:16s} {key.doc}" + (" (required)" if key.required else "")
+                         + (f"; {key.pattern_doc}" if key.pattern_doc else ""))
     for item, keys in GEOMETRY_ITEMS.items():
         lines.append(f"[[geometry.{item}]]")
         for name, key in keys.items():

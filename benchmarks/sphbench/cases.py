@@ -13,6 +13,7 @@ import difflib
 import hashlib
 import itertools
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,6 +87,8 @@ class _Checker:
                 self.fail(where, f"must be a string, got {v!r}")
             if spec.choices and v not in spec.choices:
                 self.fail(where, f"must be one of {', '.join(map(repr, spec.choices))}, got {v!r}")
+            if spec.pattern and not re.fullmatch(spec.pattern, v):
+                self.fail(where, f"must be {spec.pattern_doc}, got {v!r}")
         elif kind == S.BOOL:
             if not isinstance(v, bool):
                 self.fail(where, f"must be true or false, got {v!r}")

@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import os
+import signal
 import sys
 import time
 from pathlib import Path
 
-from sphbench.solvers.interface import BackendError, SimulationBlowUp
+from sphbench.solvers.interface import BackendError, RunInterrupted, SimulationBlowUp
 
 from .cases import CaseError, case_names, load_case
 
@@ -56,7 +58,7 @@ def cmd_run(args) -> int:
         runs = runs[:1]
     worst = 0
     for run in runs:
-        res = run_one(run, args.backend, progress=not args.quiet)
+        res = run_one(run, args.backend, out_dir=args.runs_dir, progress=not args.quiet)
         info = {k.removeprefix("info_"): v for k, v in res.dataset.attrs.items() if k.startswith("info_")}
         print(f"{run.run_id} on {res.backend}: {res.status}"
               + (f" ({res.message})" if res.message else ""))
@@ -77,6 +79,9 @@ def cmd_run(args) -> int:
                                              f"<= {g['max']:g}" if g.get("max") is not None else "") if x)
             print(f"  gate {g['metric']} {bound}: {'pass' if g['passed'] else 'FAIL'} ({g['value']:.4g})")
         print(f"  result: {res.path}")
+        if res.status == "interrupted":      # stop here: the user asked to
+            print(f"sphbench: {res.message}: the frames computed so far are in {res.path}", file=sys.stderr)
+            return 128 + (res.signum or signal.SIGINT)
         if res.status != "ok":
             worst = max(worst, EXIT_BLOWUP)
         elif not res.passed and args.gates:
@@ -239,6 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--all", action="store_true", help="run every point of the case's sweep")
     r.add_argument("--gates", action="store_true", help="exit 4 if a gate fails")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--runs-dir", default=None, type=Path, help="results folder (default reports/runs)")
     r.set_defaults(func=cmd_run)
     sub.add_parser("backends", help="list installed backends").set_defaults(func=cmd_backends)
     sub.add_parser("cases", help="list case files").set_defaults(func=cmd_cases)
@@ -294,12 +300,18 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         return args.func(args)
+    except RunInterrupted as exc:    # interrupted before any frame could be kept
+        print(f"sphbench: {exc}", file=sys.stderr)
+        return 128 + (exc.signum or signal.SIGINT)
     except SimulationBlowUp as exc:  # blew up before any output (else run_one keeps the partial result)
         print(f"sphbench: run blew up: {exc}", file=sys.stderr)
         return EXIT_BLOWUP
     except (CaseError, BackendError, FileNotFoundError) as exc:
         print(f"sphbench: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except BrokenPipeError:          # `sphbench schema | head`: the reader has gone
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:   # a result that cannot be written (permissions, full disk)
         print(f"sphbench: error: {exc}", file=sys.stderr)
         return EXIT_INPUT

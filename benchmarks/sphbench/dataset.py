@@ -68,13 +68,42 @@ def metric_names(ds: xr.Dataset) -> list[str]:
     return [k for k, v in ds.data_vars.items() if v.attrs.get("metric") == 1]
 
 
+def output_mode() -> int:
+    """The permissions of a new output file: 0666 less the process's umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def remove_stale_temporaries(path: Path) -> int:
+    """Remove the temporary files an earlier, killed write of ``path`` left behind
+    (``.NAME.*.tmp`` beside it); returns how many."""
+    path = Path(path)
+    n = 0
+    for tmp in path.parent.glob(f".{glob_escape(path.name)}.*.tmp"):
+        try:
+            tmp.unlink()
+            n += 1
+        except OSError:
+            pass
+    return n
+
+
+def glob_escape(name: str) -> str:
+    return "".join(f"[{c}]" if c in "*?[]" else c for c in name)
+
+
 def write_atomic(ds: xr.Dataset, path: Path) -> Path:
     """Write ``ds`` to ``path`` through a temporary file in the same folder and
-    an atomic rename: a reader never sees a half-written file."""
+    an atomic rename: a reader never sees a half-written file.  The file gets the
+    permissions of any other output (0666 less the umask; the temporary file's own
+    are 0600), and temporaries left by an earlier killed write are removed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, output_mode())
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
         os.replace(tmp, path)

@@ -208,11 +208,32 @@ def planned_path(point: MatrixPoint, runs_dir: Path) -> Path:
 
 
 def _write_bytes(data: bytes, path: Path) -> None:
+    from .dataset import output_mode, remove_stale_temporaries
+
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "wb") as f:
-        f.write(data)
-    os.replace(tmp, path)
+    os.chmod(tmp, output_mode())
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def is_complete(path: Path) -> bool:
+    """A result file that may be reused: readable, and past the stage where the run is
+    written before its metrics (status ``incomplete``: a run killed between the two)."""
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(path) as ds:
+            return str(ds.attrs.get("status", "")) not in ("", "incomplete")
+    except (OSError, ValueError):
+        return False
 
 
 def _reused(point: MatrixPoint, path: Path, cost: int) -> Outcome:
@@ -246,7 +267,7 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
         except Exception as exc:  # noqa: BLE001 -- e.g. a geometry error in one sweep point
             outcomes[i] = Outcome(p.case, p.run.run_id, p.backend, "failed", f"{type(exc).__name__}: {exc}")
             continue
-        if path.exists() and not force:
+        if path.exists() and not force and is_complete(path):
             outcomes[i] = _reused(p, path, costs[i])
             continue
         to_run.append((i, path))

@@ -1,16 +1,25 @@
 """Run one resolved case on one backend: scene -> backend -> dataset -> metrics -> netCDF.
 
 This is the only place that calls a backend.  It refuses unsupported physics
-before anything runs, keeps the partial result of a run that blows up, and
-writes every result atomically with its provenance.
+and an output folder it cannot write before anything runs, keeps the partial
+result of a run that blows up or is interrupted (SIGINT, SIGTERM: the run stops
+at the backend's next progress call and its frames so far are written with
+``status = "interrupted"``), and writes every result atomically with its
+provenance: first the run (``status = "incomplete"`` until its metrics are
+computed, so a run killed between the two writes is never reused as done),
+then the run with its metrics and gates.
 """
 from __future__ import annotations
 
 import dataclasses
 import hashlib
 import json
+import os
 import re
+import signal
 import sys
+import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +27,7 @@ from pathlib import Path
 import xarray as xr
 
 from sphbench.solvers import registry
-from sphbench.solvers.interface import RunOutput, SimulationBlowUp, check_supported
+from sphbench.solvers.interface import RunInterrupted, RunOutput, SimulationBlowUp, check_supported
 
 from . import metrics as metric_modules
 from .metrics.common import common_metrics
@@ -36,11 +45,12 @@ class RunResult:
     backend: str
     dataset: xr.Dataset
     path: Path
-    status: str                  # "ok" or "blew-up"
+    status: str                  # "ok", "blew-up", "interrupted" or "metrics-failed"
     message: str
     metrics: dict[str, float]
     gates: list[dict]            # {metric, max, why, value, passed}
     wall_time_s: float
+    signum: int | None = None    # the signal that interrupted the run
 
     @property
     def passed(self) -> bool:
@@ -61,9 +71,70 @@ def run_key(run: RunSpec, backend_name: str, backend_version: str, options: dict
     return hashlib.sha256(blob.encode()).hexdigest()[:10]
 
 
+class OutputError(OSError):
+    """A result cannot be written where it belongs (a read-only or full folder, a path
+    that would leave the runs folder)."""
+
+
 def result_path(run: RunSpec, backend_name: str, key: str, out_dir: Path | None = None) -> Path:
+    """``RUNS/CASE/BACKEND/RUN-KEY.nc``, proved to stay inside ``RUNS`` (the case name is
+    checked when the case is read; this holds whatever names reach it)."""
     label = re.sub(r"[^A-Za-z0-9_.=,-]+", "_", run.run_id.replace("[", "_").replace("]", ""))
-    return (out_dir or RUNS_DIR) / run.case.name / backend_name / f"{label}-{key}.nc"
+    root = Path(out_dir or RUNS_DIR)
+    path = root / run.case.name / backend_name / f"{label}-{key}.nc"
+    resolved, top = path.resolve(), root.resolve()
+    if top not in resolved.parents or resolved.parent.parent.parent != top:
+        raise OutputError(f"result path {path} would leave the runs folder {root} "
+                          f"(case name {run.case.name!r}, backend {backend_name!r})")
+    return path
+
+
+def check_writable(folder: Path) -> None:
+    """Refuse, before anything is computed, a folder where the result could not be written."""
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".sphbench-write-check-", delete=True) as fh:
+            fh.write(b"0" * 4096)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as exc:
+        raise OutputError(f"cannot write results to {folder}: {exc.strerror or exc}") from None
+
+
+class StopOnSignal:
+    """While a run computes in the main thread, SIGINT and SIGTERM ask it to stop: the
+    next progress call of the backend raises :class:`RunInterrupted`, and the backend
+    returns what it computed (its frames so far).  A second signal stops at once.
+    Elsewhere (a Dask worker's thread) it does nothing."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._old: dict[int, object] = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+        return False
+
+    def _handle(self, signum, frame):
+        if self.signum is not None:          # the second one: stop now
+            self.__exit__()
+            raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
+        self.signum = signum
+        print(f"sphbench: {signal.Signals(signum).name}: stopping at the next frame, keeping what is computed "
+              f"(again to stop at once)", file=sys.stderr, flush=True)
+
+    def check(self, t: float) -> None:
+        if self.signum is not None:
+            raise RunInterrupted(f"interrupted by {signal.Signals(self.signum).name} at t = {t:.6g} s",
+                                 time=t, signum=self.signum)
 
 
 class Progress:
@@ -109,19 +180,33 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         backend.resolved_options(scene)      # option errors before anything runs
     key = run_key(run, backend.name, backend.version, options)
     path = result_path(run, backend.name, key, out_dir)
+    check_writable(path.parent)              # a read-only or full folder, before computing
     # provenance of the code that runs, taken before it runs (the tree may change meanwhile)
     sources = source_hash()
     env = environment()
-    cb = progress if callable(progress) else Progress(f"{run.run_id} on {backend.name}") if progress else None
+    shown = progress if callable(progress) else Progress(f"{run.run_id} on {backend.name}") if progress else None
+    stopper = StopOnSignal()
+
+    def cb(t, end, message=""):
+        if shown is not None:
+            shown(t, end, message)
+        stopper.check(t)
+
     t0 = time.perf_counter()
-    status, message = "ok", ""
-    try:
-        out: RunOutput = backend.run(scene, cb)
-    except SimulationBlowUp as exc:
-        status, message = "blew-up", str(exc)
-        out = exc.partial
-        if out is None:
-            raise
+    status, message, signum = "ok", "", None
+    with stopper:
+        try:
+            out: RunOutput = backend.run(scene, cb)
+        except SimulationBlowUp as exc:
+            interrupted = isinstance(exc, RunInterrupted)
+            status, message = ("interrupted" if interrupted else "blew-up"), str(exc)
+            signum = getattr(exc, "signum", None) or stopper.signum
+            out = exc.partial
+            if out is None:
+                if interrupted:
+                    raise RunInterrupted(f"{exc}; {backend.name} returned no partial result, nothing written",
+                                         signum=signum) from None
+                raise
     total = time.perf_counter() - t0
     # compilation (or loading compiled code from numba's cache) is a phase of its own, never
     # part of a run's wall time: a backend that reports it has done it before its clock started
@@ -143,7 +228,11 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         **env,
     }
     ds = to_dataset(scene, out, attrs)
-    write_atomic(ds, path)                   # the run is safe on disk before any comparison
+    if status == "ok":
+        # the run is safe on disk before any comparison, marked as such until its metrics are in
+        ds.attrs.update(status="incomplete", status_message="written before its metrics: a run killed here")
+    write_atomic(ds, path)
+    ds.attrs.update(status=status, status_message=message)
     metrics: dict[str, float] = {}
     if status == "ok" and run.case.reference:
         mod = metric_modules.module_for(run.case.reference)
@@ -160,4 +249,4 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
     ds.attrs["gates"] = json.dumps(gates)
     write_atomic(ds, path)
     return RunResult(run=run, backend=backend.name, dataset=ds, path=path, status=status, message=message,
-                     metrics=metrics, gates=gates, wall_time_s=wall)
+                     metrics=metrics, gates=gates, wall_time_s=wall, signum=signum)

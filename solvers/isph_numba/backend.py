@@ -23,7 +23,7 @@ from ..common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, MODE_KERN
                                      fit_frame_curvature)
 from ..common.walls import extrapolate_wall_pressure
 from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
-                         SimulationBlowUp, check_supported)
+                         SimulationBlowUp, check_supported, stop_requested)
 from . import stepper, thermal
 from .state import PHASES, Particles, StepSettings, step_log
 from .variants import VARIANTS, resolve_variant
@@ -273,6 +273,7 @@ class ISPHNumba(Backend):
                 take_frame(0.0, nl)
                 out_steps = out_steps[1:]
         status = stepper.STATUS_OK
+        stop = None
         for k_out in out_steps:
             if heat_model is None:
                 status, k, nl, nr = advance(k, k_out, nl)
@@ -282,9 +283,11 @@ class ISPHNumba(Backend):
             t = k * dt
             with clock.phase("output"):
                 take_frame(t, nl)
-            if progress is not None:
-                progress(t, scene.end_time, f"{k} steps, {np.mean(log.iterations[:k]):.2f} corr. it/step")
             if status != stepper.STATUS_OK:
+                break
+            stop = stop_requested(progress, t, scene.end_time,
+                                  f"{k} steps, {np.mean(log.iterations[:k]):.2f} corr. it/step")
+            if stop is not None:
                 break
         wall_time = time.perf_counter() - wall0
         clock.add_compiled(PHASES, log.phase_ns)
@@ -326,6 +329,8 @@ class ISPHNumba(Backend):
                 f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
                 f"max density error {log.max_error[k - 1]:.3g}, tolerance {tol:g}, "
                 f"{int(log.iterations[k - 1])} iterations)", partial=out, time=t)
+        if stop is not None:
+            raise stop.with_partial(out)
         return out
 
     @staticmethod

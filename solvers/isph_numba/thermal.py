@@ -75,7 +75,7 @@ from numba import njit, prange
 from ..common.enthalpy import enthalpies, pack_properties, update_state
 from ..common.heat_conduction import FORM_KIRCHHOFF, FORMS, conduction_rate, kirchhoff
 from ..common.neighbours import build_list, nearest_within, with_rows
-from ..interface import FLUID, WALL, RunOutput, Scene
+from ..interface import FLUID, WALL, RunOutput, Scene, stop_requested
 
 THERMAL_ONLY_PHYSICS = frozenset({"heat_conduction", "solidification"})
 WALL_MODES = {"constant": 0, "mirror": 1}
@@ -444,6 +444,7 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
     if out_steps[0] == 0:
         take_frame(0.0)
         out_steps = out_steps[1:]
+    stop = None
     for k_out in out_steps:
         # one compiled call per step, so that the diagnostics have one entry a step
         while k < k_out:
@@ -451,8 +452,9 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
             th.record(n_sub)
             k += 1
         take_frame(k * dt)
-        if progress is not None:
-            progress(k * dt, scene.end_time, f"{k} steps (thermal only, {n_sub} sub-steps each)")
+        stop = stop_requested(progress, k * dt, scene.end_time, f"{k} steps (thermal only, {n_sub} sub-steps each)")
+        if stop is not None:
+            break
     wall_time = time.perf_counter() - wall0
     n = len(pos)
     diag = th.diagnostics()
@@ -462,5 +464,8 @@ def run_static(scene: Scene, opts: dict, hk: float, progress=None) -> RunOutput:
             "neighbour_rebuilds": 0, "kernel_scale_m": hk, "support_radius_m": 2 * hk,
             "binding_dt_criterion": "thermal", "compile_time_s": compile_time, **th.info(dt),
             **{f"option_{key}": (val if not isinstance(val, bool) else int(val)) for key, val in opts.items()}}
-    return RunOutput(frame_times=np.array(frame_times), frames={key: np.array(v) for key, v in frames.items()},
-                     step_times=(np.arange(k) + 1) * dt, diagnostics=diag, info=info)
+    out = RunOutput(frame_times=np.array(frame_times), frames={key: np.array(v) for key, v in frames.items()},
+                    step_times=(np.arange(k) + 1) * dt, diagnostics=diag, info=info)
+    if stop is not None:
+        raise stop.with_partial(out)
+    return out

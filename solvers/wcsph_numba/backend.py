@@ -76,7 +76,7 @@ from ..common.neighbours import build_list, cell_order
 from ..common.phase_clock import PhaseClock
 from ..common.pressure_gradient import lattice_gradient_moment
 from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
-                         SimulationBlowUp, check_supported)
+                         SimulationBlowUp, check_supported, stop_requested)
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE
 from ..common.surface_tension import MODE_LAYER, capillary_dt_limit, capillary_work
 from . import stepper
@@ -304,6 +304,7 @@ class WCSPHNumba(Backend):
             with clock.phase("output"):
                 take_frame(0.0, nl)
             out_times = out_times[1:]
+        stop = None
         for t_out in out_times:
             while t < t_out and status == stepper.STATUS_OK:
                 if k >= len(log.time) - 1:
@@ -314,8 +315,9 @@ class WCSPHNumba(Backend):
                 break      # the frames so far (all at output times) are the partial result
             with clock.phase("output"):
                 take_frame(t_out, nl)
-            if progress is not None:
-                progress(t, scene.end_time, f"{k} steps, dt {log.dt[k - 1]:.3g} s" if k else "")
+            stop = stop_requested(progress, t, scene.end_time, f"{k} steps, dt {log.dt[k - 1]:.3g} s" if k else "")
+            if stop is not None:
+                break
         wall_time = time.perf_counter() - wall0
         clock.add_compiled(PHASES, log.phase_ns)
         out = self._output(frame_times, frames, log, k)
@@ -349,6 +351,8 @@ class WCSPHNumba(Backend):
                 f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
                 f"max density error {log.max_error[k - 1] if k else 0.0:.3g}, c0 = {c0:.3g} m/s)",
                 partial=out, time=t)
+        if stop is not None:
+            raise stop.with_partial(out)
         return out
 
     @staticmethod

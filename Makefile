@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test benchmarks benchmarks-quick benchmarks-full gate perf install clean clean-cache
+.PHONY: run test benchmarks benchmarks-quick benchmarks-full gate perf hostile install clean clean-cache
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -47,6 +47,11 @@ gate: $(STAMP)
 # measures another revision in the same run and prints the ratios.
 perf: $(STAMP)
 	$(BIN)/sphbench perf $(if $(PERF_AGAINST),--against $(PERF_AGAINST),)
+
+# Hostile and careless case files (property-based, 1,000 of them): each is refused in one
+# line or works; no traceback, no hang over 10 s, nothing written under reports/.
+hostile: $(STAMP)
+	SPHBENCH_HOSTILE_EXAMPLES=1000 $(BIN)/python -m pytest -q tests/test_hostile_input.py
 
 clean-cache:
 	rm -rf $(HOME)/.cache/sphbench/numba

@@ -145,7 +145,7 @@ BAD_FILES = [
     ("non-positive size", edit(('size = ["W", "H"]', 'size = ["W", "-H"]')),
      "[[geometry.fluid]] #1 size: must be positive, got [0.08, -0.04]"),
     ("bad wall_layers", edit(("[[geometry.fluid]]", '[geometry]\nwall_layers = "two"\n\n[[geometry.fluid]]')),
-     "[geometry] wall_layers: must be 'auto' or a whole number > 0 as a string, got 'two'"),
+     "[geometry] wall_layers: must be 'auto' or a whole number from 1 to 20 as a string, got 'two'"),
     ("output interval shorter than a step", edit(("output_interval = 0.02", "output_interval = 0.0001"), ("end = 2.0", "end = 0.01")),
      "[time] output_interval: must be at least one time step dt = 0.0002 s, got 0.0001 s"),
     ("end not a whole number of intervals", edit(("end = 2.0", "end = 2.01")),

@@ -96,8 +96,8 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "resolution": Key(NUMBER, "particles across resolution_length (spacing = length / resolution)",
                           exclusive_minimum=0.0),
         "resolution_length": Key(NUMBER, "the length [m] that resolution divides", exclusive_minimum=0.0),
-        "h_factor": Key(NUMBER, "smoothing length h = h_factor * d (seed: 2)", default=2.0,
-                        exclusive_minimum=0.0, maximum=4.0),
+        "h_factor": Key(NUMBER, "smoothing length h = h_factor * d (seed: 2; below 1 a particle has no "
+                        "neighbour within support 'h')", default=2.0, minimum=1.0, maximum=4.0),
         "kernel_support": Key(STRING, "M4 support radius: '2h' or 'h' (the seed does not say)", default="2h",
                               choices=("2h", "h")),
         "dt": Key(NUMBER, "time step [s]; an expression may also use 'spacing' (d)", required=True,

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import case_schema as S
-from .expressions import ExpressionError, evaluate
+from .expressions import RESERVED, ExpressionError, evaluate, names_in
 
 CASES_DIR = Path(__file__).resolve().parent.parent / "cases"
 
@@ -59,7 +59,12 @@ class _Checker:
         self.file = file
 
     def fail(self, where: str, msg: str):
-        raise CaseError(f"{self.file}: {where}: {msg}")
+        # one line, of a readable length, whatever the file holds (a hostile key or value
+        # can be megabytes long or hold line breaks)
+        text = f"{where}: {msg}".replace("\r", "\\r").replace("\n", "\\n")
+        if len(text) > 600:
+            text = text[:600] + "..."
+        raise CaseError(f"{self.file}: {text}")
 
     def table(self, where: str, table: Any, schema: dict[str, S.Key]) -> None:
         if not isinstance(table, dict):
@@ -80,36 +85,43 @@ class _Checker:
             if isinstance(v, str):
                 return  # an expression: checked after evaluation
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                self.fail(where, f"must be a number (or an expression string), got {v!r}")
-            self.number_range(where, float(v), spec)
+                self.fail(where, f"must be a number (or an expression string), got {_short(v)}")
+            self.number_range(where, self.real(where, v), spec)
         elif kind == S.STRING:
             if not isinstance(v, str):
-                self.fail(where, f"must be a string, got {v!r}")
+                self.fail(where, f"must be a string, got {_short(v)}")
             if spec.choices and v not in spec.choices:
-                self.fail(where, f"must be one of {', '.join(map(repr, spec.choices))}, got {v!r}")
+                self.fail(where, f"must be one of {', '.join(map(repr, spec.choices))}, got {_short(v)}")
             if spec.pattern and not re.fullmatch(spec.pattern, v):
-                self.fail(where, f"must be {spec.pattern_doc}, got {v!r}")
+                self.fail(where, f"must be {spec.pattern_doc}, got {_short(v)}")
         elif kind == S.BOOL:
             if not isinstance(v, bool):
-                self.fail(where, f"must be true or false, got {v!r}")
+                self.fail(where, f"must be true or false, got {_short(v)}")
         elif kind == S.VECTOR2:
             if not (isinstance(v, list) and len(v) == 2
                     and all(isinstance(x, (int, float, str)) and not isinstance(x, bool) for x in v)):
-                self.fail(where, f"must be a pair [x, y] of numbers or expressions, got {v!r}")
+                self.fail(where, f"must be a pair [x, y] of numbers or expressions, got {_short(v)}")
         elif kind == S.STRING_LIST:
             if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
-                self.fail(where, f"must be a list of strings, got {v!r}")
+                self.fail(where, f"must be a list of strings, got {_short(v)}")
             for x in v:
                 if spec.choices and x not in spec.choices:
                     self.fail(where, f"unknown entry '{x}'{_suggest(x, spec.choices)}; allowed: {', '.join(spec.choices)}")
         elif kind == S.NUMBER_LIST:
             if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-                self.fail(where, f"must be a list of numbers, got {v!r}")
+                self.fail(where, f"must be a list of numbers, got {_short(v)}")
             for x in v:
-                self.number_range(where, float(x), spec)
+                self.number_range(where, self.real(where, x), spec)
         elif kind == S.SWEEP_POINTS:
             if not (isinstance(v, dict) and all(isinstance(x, list) for x in v.values())):
-                self.fail(where, f"must be a table {{sweep key = [values]}}, e.g. {{ resolution = [20] }}, got {v!r}")
+                self.fail(where, f"must be a table {{sweep key = [values]}}, e.g. {{ resolution = [20] }}, got {_short(v)}")
+
+    def real(self, where: str, v) -> float:
+        """``v`` as a float; an integer too large for one is refused."""
+        try:
+            return float(v)
+        except OverflowError:
+            self.fail(where, f"must be a finite number, got an integer of {len(str(v)) if abs(v) < 10 ** 4000 else 'over 4000'} digits")
 
     def number_range(self, where: str, x: float, spec: S.Key) -> None:
         if not math.isfinite(x):
@@ -142,6 +154,8 @@ def validate(raw: dict, file: str) -> None:
             continue
         if sec in raw:
             c.table(f"[{sec}]", raw[sec], schema)
+    if not raw["physics"].get("modules"):
+        c.fail("[physics] modules", f"must switch on at least one module; allowed: {', '.join(S.PHYSICS_MODULES)}")
     num = raw["numerics"]
     if ("spacing" in num) == ("resolution" in num):
         c.fail("[numerics]", "give exactly one of 'spacing' and 'resolution'")
@@ -168,15 +182,21 @@ def validate(raw: dict, file: str) -> None:
     if not isinstance(params, dict):
         c.fail("[parameters]", "must be a table")
     for k, v in params.items():
+        if not k.isidentifier() or not k.isascii():
+            c.fail(f"[parameters] key '{_short(k)}'", "must be a name usable in an expression (letters, digits, '_')")
+        if k in RESERVED:
+            c.fail(f"[parameters] {k}", f"'{k}' is a function or constant of the expressions; choose another name")
         if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-            c.fail(f"[parameters] {k}", f"must be a number or an expression, got {v!r}")
+            c.fail(f"[parameters] {k}", f"must be a number or an expression, got {_short(v)}")
+        if isinstance(v, int):
+            c.real(f"[parameters] {k}", v)
     for i, gate in enumerate(raw.get("gates", [])):
         c.table(f"[[gates]] #{i + 1}", gate, S.GATE_KEYS)
         if "max" not in gate and "min" not in gate:
             c.fail(f"[[gates]] #{i + 1}", "needs a bound: 'max', 'min' or both")
         for bound in ("max", "min"):
             if isinstance(gate.get(bound), str):  # gates are not resolved per run: no expressions
-                c.fail(f"[[gates]] #{i + 1} {bound}", f"must be a number (not an expression), got {gate[bound]!r}")
+                c.fail(f"[[gates]] #{i + 1} {bound}", f"must be a number (not an expression), got {_short(gate[bound])}")
     for k, v in raw.get("sweep", {}).items():
         if k != "resolution" and k not in params:
             allowed = list(params) + ["resolution"]
@@ -185,7 +205,10 @@ def validate(raw: dict, file: str) -> None:
         if k == "resolution" and "resolution" not in num:
             c.fail("[sweep] resolution", "needs [numerics] resolution (not spacing)")
         if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-            c.fail(f"[sweep] {k}", f"must be a non-empty list of numbers, got {v!r}")
+            c.fail(f"[sweep] {k}", f"must be a non-empty list of numbers, got {_short(v)}")
+        for x in v:
+            if not math.isfinite(c.real(f"[sweep] {k}", x)):
+                c.fail(f"[sweep] {k}", f"must hold finite numbers, got {x}")
     for level in ("quick", "default"):
         for k, values in raw.get("benchmark", {}).get(level, {}).items():
             swept = raw.get("sweep", {})
@@ -195,7 +218,7 @@ def validate(raw: dict, file: str) -> None:
             stray = [x for x in values if x not in swept[k]]
             if not values or stray:
                 c.fail(f"[benchmark] {level} {k}", f"must be a non-empty list of values from [sweep] {k} = "
-                       f"{swept[k]}, got {values!r}")
+                       f"{swept[k]}, got {_short(values)}")
     backends = raw.get("backend", {})
     if not isinstance(backends, dict) or not all(isinstance(v, dict) for v in backends.values()):
         c.fail("[backend]", "must hold one table per backend, e.g. [backend.isph-numba]")
@@ -210,11 +233,23 @@ def validate(raw: dict, file: str) -> None:
             known = sorted(metric_modules.REFERENCES)
             c.fail("[case] reference", f"no metric module '{reference}'{_suggest(reference, known)}; "
                    f"known: {', '.join(known)}")
-        allowed = getattr(metric_modules.module_for(reference), "PARAMETERS", {})
-        for k in raw.get("metrics", {}):
+        module = metric_modules.module_for(reference)
+        allowed = getattr(module, "PARAMETERS", {})
+        choices = getattr(module, "PARAMETER_CHOICES", {})
+        for k, v in raw.get("metrics", {}).items():
             if k not in allowed:
                 c.fail(f"[metrics] key '{k}'", f"unknown key for reference '{reference}'{_suggest(k, allowed)}; "
                        f"allowed: {', '.join(allowed) or 'none'}")
+            where = f"[metrics] {k}"
+            if k in choices and v not in choices[k]:
+                c.fail(where, f"must be one of {', '.join(map(repr, choices[k]))}, got {_short(v)}")
+            if k.endswith("window"):
+                if not (isinstance(v, list) and len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                                   for x in v)):
+                    c.fail(where, f"must be [t0, t1], two numbers in s, got {_short(v)}")
+                t0, t1 = (c.real(where, x) for x in v)
+                if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1):
+                    c.fail(where, f"must be [t0, t1] with 0 <= t0 < t1, got {_short(v)}")
     elif raw.get("metrics"):
         c.fail("[metrics]", "needs [case] reference (the metric module that reads it)")
 
@@ -359,31 +394,9 @@ class Case:
         file = str(self.path)
         c = _Checker(file)
         raw = self.raw
-        params: dict[str, float] = {}
-        pending = dict(raw.get("parameters", {}))
-        pending.update({k: v for k, v in point.items() if k != "resolution"})
-        # parameters may refer to each other (in any order, no cycles)
-        for _ in range(len(pending) + 1):
-            progress = False
-            for k, v in list(pending.items()):
-                try:
-                    params[k] = float(v) if not isinstance(v, str) else evaluate(v, params)
-                    del pending[k]
-                    progress = True
-                except ExpressionError:
-                    pass
-            if not pending or not progress:
-                break
-        if pending:
-            # with every parameter known, an expression that still fails is wrong in itself;
-            # if none fails, the pending ones refer to each other
-            known = {**params, **{k: 1.0 for k in pending}}
-            for k, v in pending.items():
-                try:
-                    evaluate(str(v), known)
-                except ExpressionError as exc:
-                    c.fail(f"[parameters] {k}", str(exc))
-            c.fail("[parameters]", f"circular definitions: {', '.join(pending)} depend on each other")
+        values = dict(raw.get("parameters", {}))
+        values.update({k: v for k, v in point.items() if k != "resolution"})
+        params = _resolve_parameters(values, c)
 
         def num(where: str, v, spec: S.Key | None = None, names: dict | None = None) -> float:
             if isinstance(v, str):
@@ -392,7 +405,7 @@ class Case:
                 except ExpressionError as exc:
                     c.fail(where, f"must be a number or an expression of [parameters]: {exc}")
             else:
-                x = float(v)
+                x = c.real(where, v)
             if not math.isfinite(x):
                 c.fail(where, f"must be a finite number, got {x:g}")
             if spec is not None:
@@ -427,8 +440,8 @@ class Case:
                    f"got {time['end']:g} s")
         geo_raw = raw.get("geometry", {})
         layers = geo_raw.get("wall_layers", "auto")
-        if layers != "auto" and not (layers.isdigit() and int(layers) > 0):
-            c.fail("[geometry] wall_layers", f"must be 'auto' or a whole number > 0 as a string, got {layers!r}")
+        if layers != "auto" and not (layers.isascii() and layers.isdigit() and 0 < int(layers) <= 20):
+            c.fail("[geometry] wall_layers", f"must be 'auto' or a whole number from 1 to 20 as a string, got {_short(layers)}")
         geometry: dict[str, Any] = {"wall_layers": layers}
         for kind, schema in S.GEOMETRY_ITEMS.items():
             items = []
@@ -454,6 +467,65 @@ class Case:
                        physics=physics, numerics=numerics, time=time, geometry=geometry)
 
 
+def _resolve_parameters(values: dict[str, Any], c: _Checker) -> dict[str, float]:
+    """The parameters' values: they may refer to each other in any order (no cycles);
+    resolved depth first along their references, so the cost is linear in their number."""
+    deps: dict[str, set[str]] = {}
+    for k, v in values.items():
+        if isinstance(v, str):
+            try:
+                used = names_in(v)
+            except ExpressionError as exc:
+                c.fail(f"[parameters] {k}", str(exc))
+            unknown = sorted(used - set(values) - RESERVED)
+            if unknown:
+                c.fail(f"[parameters] {k}", f"unknown name '{unknown[0]}' in {_short(v)}; "
+                       f"parameters: {', '.join(sorted(values))}")
+            deps[k] = used & set(values)
+        else:
+            deps[k] = set()
+    params: dict[str, float] = {}
+    state: dict[str, int] = {}               # 1: being resolved, 2: done
+    for root in values:
+        stack = [(root, iter(sorted(deps[root])))]
+        if root in state:
+            continue
+        state[root] = 1
+        while stack:
+            k, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is not None:
+                if state.get(nxt) == 1:
+                    cycle = [name for name, _ in stack]
+                    c.fail("[parameters]", f"circular definitions: {', '.join(cycle[cycle.index(nxt):])} depend on each other")
+                if nxt not in state:
+                    state[nxt] = 1
+                    stack.append((nxt, iter(sorted(deps[nxt]))))
+                continue
+            v = values[k]
+            if isinstance(v, str):
+                try:
+                    params[k] = evaluate(v, params)
+                except ExpressionError as exc:
+                    c.fail(f"[parameters] {k}", str(exc))
+            else:
+                params[k] = c.real(f"[parameters] {k}", v)
+            if not math.isfinite(params[k]):
+                c.fail(f"[parameters] {k}", f"must be a finite number, got {params[k]:g}")
+            state[k] = 2
+            stack.pop()
+    return params
+
+
+def _short(v: Any, n: int = 60) -> str:
+    """``repr(v)``, cut to ``n`` characters (a hostile value can be megabytes long)."""
+    try:
+        text = repr(v) if not isinstance(v, (list, dict)) or len(v) < 100 else f"<{type(v).__name__} of {len(v)} items>"
+    except (RecursionError, ValueError):     # nested thousands deep; an int of over 4300 digits
+        text = f"<a {type(v).__name__} too large to show>"
+    return text if len(text) <= n else text[:n] + "..."
+
+
 def _apply_override(raw: dict, text: str, file: str) -> None:
     """``section.key=value`` (value parsed as TOML, or taken as a string)."""
     if "=" not in text or "." not in text.split("=", 1)[0]:
@@ -461,7 +533,7 @@ def _apply_override(raw: dict, text: str, file: str) -> None:
     path, value = text.split("=", 1)
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError):
         parsed = value
     *tables, key = path.split(".")
     node = raw
@@ -472,12 +544,22 @@ def _apply_override(raw: dict, text: str, file: str) -> None:
     node[key] = parsed
 
 
+#: the largest case file read (the shipped ones are 2-7 KB)
+MAX_CASE_BYTES = 256 * 1024
+
+
 def load_case(name_or_path: str, overrides: list[str] | None = None) -> Case:
     path = find_case(name_or_path)
     data = path.read_bytes()
+    if len(data) > MAX_CASE_BYTES:
+        raise CaseError(f"{path}: a case file of {len(data):,} bytes (at most {MAX_CASE_BYTES:,})")
     try:
         raw = tomllib.loads(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise CaseError(f"{path}: not valid TOML: {exc}") from None
+    except (RecursionError, MemoryError):
+        raise CaseError(f"{path}: not valid TOML: nested too deeply") from None
+    except ValueError as exc:     # e.g. an integer of thousands of digits
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
     for o in overrides or []:
         _apply_override(raw, o, str(path))

@@ -91,6 +91,60 @@ def _block_faces(name, origin, size):
             Wall(f"{name}: right", (x0 + w, y0), (x0 + w, y0 + h), (1.0, 0.0)))
 
 
+#: bytes a run holds per particle, besides its frames (measured 560-690 B by `sphbench perf`)
+STATE_BYTES_PER_PARTICLE = 2048
+#: bytes per particle and output frame (about ten float64 fields)
+FRAME_BYTES_PER_PARTICLE = 80
+MAX_STEPS = 10 ** 9
+
+
+def memory_bytes() -> int:
+    """The machine's physical memory (SPHBENCH_MEMORY_BYTES overrides it, e.g. for a worker's share)."""
+    import os
+
+    env = os.environ.get("SPHBENCH_MEMORY_BYTES")
+    if env:
+        return int(float(env))
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 8 * 1024 ** 3
+
+
+def estimated_particles(run: RunSpec, d: float, layers: int) -> float:
+    """Particles the geometry will hold, from the block sizes alone (before any allocation)."""
+    geo = run.geometry
+    n = 0.0
+    for block in geo["fluid"] + geo.get("wall", []):
+        n += (block["size"][0] / d + 1) * (block["size"][1] / d + 1)
+    for tank in geo.get("tank", []):
+        nx, ny = tank["size"][0] / d + 1, tank["size"][1] / d + 1
+        n += (nx + 2 * layers) * (ny + layers) - nx * ny
+    return n
+
+
+def check_size(run: RunSpec, d: float, layers: int) -> None:
+    """Refuse, before anything is allocated, a scene this machine cannot hold or a run that
+    cannot end: the particles and the frames against the memory, the steps against MAX_STEPS."""
+    file = str(run.case.path)
+    where = "[numerics] spacing" if "resolution" not in run.numerics else "[numerics] resolution"
+    n = estimated_particles(run, d, layers)
+    mem = memory_bytes()
+    if not math.isfinite(n) or n * STATE_BYTES_PER_PARTICLE > 0.5 * mem:
+        limit = 0.5 * mem / STATE_BYTES_PER_PARTICLE
+        raise CaseError(f"{file}: {where}: the geometry at d = {d:g} m holds about {n:.3g} particles; this machine "
+                        f"({mem / 1024 ** 3:.1f} GiB) holds at most {limit:.3g} (a coarser spacing or a smaller geometry)")
+    frames = run.time["end"] / run.time["output_interval"] + 1
+    if frames * n * FRAME_BYTES_PER_PARTICLE > 0.5 * mem:
+        raise CaseError(f"{file}: [time] output_interval: {frames:.3g} frames of about {n:.3g} particles need "
+                        f"{frames * n * FRAME_BYTES_PER_PARTICLE / 1024 ** 3:.3g} GiB; this machine has "
+                        f"{mem / 1024 ** 3:.1f} GiB (fewer frames: a longer output_interval)")
+    steps = run.time["end"] / run.numerics["dt"]
+    if steps > MAX_STEPS:
+        raise CaseError(f"{file}: [time] end: {steps:.3g} time steps of dt = {run.numerics['dt']:g} s; "
+                        f"at most {MAX_STEPS:.0e} (a shorter end or a longer dt)")
+
+
 def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     file = str(run.case.path)
     num = run.numerics
@@ -99,6 +153,7 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     support = 2.0 * hk
     geo = run.geometry
     layers = math.ceil(support / d - 1e-9) if geo["wall_layers"] == "auto" else int(geo["wall_layers"])
+    check_size(run, d, layers)
 
     mats = []
     positions, kinds, mat_index, temps, fixed = [], [], [], [], []
@@ -135,6 +190,9 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     mat = np.concatenate(mat_index)
     # fluid particles must not start inside a wall: drop nothing silently
     fluid = pos[kind == FLUID]
+    if len(fluid) == 0:
+        raise CaseError(f"{file}: [[geometry.fluid]]: the fluid blocks hold no particle at d = {d:g} m "
+                        "(a block smaller than the spacing, or a shape that misses every lattice point)")
     walls = pos[kind == WALL]
     if len(walls):
         from scipy.spatial import cKDTree

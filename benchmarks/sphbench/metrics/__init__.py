@@ -3,7 +3,8 @@
 Each module has ``compute(ds, run) -> {name: (value, units, description)}``
 working from the result dataset alone (plus the resolved run for the case's
 own numbers), and ``PARAMETERS``: the keys it accepts in a case's
-``[metrics]`` table.  Metrics shared by several references (wall crossings,
+``[metrics]`` table (optionally ``PARAMETER_CHOICES``: key -> allowed values; a key
+ending in ``window`` must be ``[t0, t1]``; both checked when the case is read).  Metrics shared by several references (wall crossings,
 speeds) are in :mod:`sphbench.metrics.common`.
 """
 from importlib import import_module

@@ -36,6 +36,7 @@ PARAMETERS = {
     "dataset": "Martin & Moyce data set: 'figure3' (default) or 'stations'",
     "time_shift": "dimensionless shift added to the simulated T for an extra metric (default none)",
 }
+PARAMETER_CHOICES = {"dataset": ("figure3", "stations")}   # checked when the case is read
 
 
 def front_history(ds: xr.Dataset, run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -40,6 +40,7 @@ PARAMETERS = {
     "kind": "'rest' (pressure jump, spurious currents) or 'oscillation' (mode-2 period)",
     "window": "[t0, t1] in s: the frames of the pressure statistics (kind 'rest'; default: the second half of the run)",
 }
+PARAMETER_CHOICES = {"kind": ("rest", "oscillation")}     # checked when the case is read
 
 
 def _material(ds):

@@ -1,0 +1,174 @@
+"""Hostile and careless case files never crash or hang the suite (issue 15, part 2).
+
+Each example takes a shipped case file and spoils it the way a careless or hostile user
+would (a number replaced by a huge, tiny, negative or non-finite one, by an expression
+that overflows, nests thousands deep or is complex, a string by a path or a non-ASCII
+digit, a key deleted or misspelt, arrays nested thousands deep, thousands of
+parameters), then does what `sphbench validate` does: read, resolve every run of the
+sweep, build every scene.  Allowed outcomes: success, or a CaseError naming the file;
+never another exception, never more than 10 s, nothing written under reports/.
+
+The default test run draws a CI-sized share (SPHBENCH_HOSTILE_EXAMPLES, default 100);
+`make hostile` draws 1,000.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from sphbench.cases import CaseError, load_case
+from sphbench.provenance import REPO
+from sphbench.scene_builder import build_scene
+
+CASES = sorted((REPO / "benchmarks" / "cases").glob("*.toml"))
+EXAMPLES = int(os.environ.get("SPHBENCH_HOSTILE_EXAMPLES", "100"))
+LIMIT_S = 10.0
+
+HOSTILE_VALUES = [
+    "0", "-1", "-0.0", "5e-324", "1e-300", "1e30", "1e308", "1.7976931348623157e308", "inf", "-inf", "nan",
+    "1" + "0" * 400, "-" + "9" * 5000, "3000", "1e6", "true", "[]", "{}", '""', '"²"', '"../../../tmp/x"',
+    '"/abs/path"', '".."', '"a\\u0000b"', '"(-1)**0.5"', '"1e308 * 10"', '"10.0 ** 1000"', '"1 / 0"', '"log(-1)"',
+    '"' + "+".join(["1"] * 3000) + '"', '"' + "(" * 300 + "1" + ")" * 300 + '"', '"pi"', '"spacing"', '"nope"',
+    "[" * 3000 + "]" * 3000, "[1e30]", "[0]", "[-1]", "[1, 2, 3]", '["a", "b"]', '"garbage"',
+]
+
+
+def _numeric_lines(text: str) -> list[int]:
+    return [i for i, line in enumerate(text.splitlines())
+            if "=" in line and not line.lstrip().startswith(("#", "[")) and line.split("=", 1)[0].strip()]
+
+
+@st.composite
+def spoiled_case(draw):
+    path = draw(st.sampled_from(CASES))
+    lines = path.read_text().splitlines()
+    what = draw(st.sampled_from(["value", "value", "value", "delete", "misspell", "junk", "parameters"]))
+    keyed = _numeric_lines(path.read_text())
+    i = draw(st.sampled_from(keyed))
+    key = lines[i].split("=", 1)[0]
+    if what == "value":
+        value = draw(st.one_of(st.sampled_from(HOSTILE_VALUES),
+                               st.floats(allow_nan=True, allow_infinity=True).map(lambda x: repr(x).replace("inf", "inf")),
+                               st.integers(min_value=-10 ** 30, max_value=10 ** 30).map(str),
+                               st.text(max_size=12).map(lambda s: '"' + s.replace("\\", "").replace('"', "") + '"')))
+        lines[i] = f"{key}= {value}"
+    elif what == "delete":
+        del lines[i]
+    elif what == "misspell":
+        lines[i] = key.strip()[:-1] + "x = " + lines[i].split("=", 1)[1]
+    elif what == "junk":
+        lines.insert(i, draw(st.sampled_from(["x = 1", "[nonsense]", "= 3", "[[gates]]", "metric = 'nope'",
+                                              "[metrics]\ndataset = '../../etc/passwd'", "modules = []"])))
+    else:   # thousands of parameters defined in reverse order (each refers to the next)
+        n = draw(st.integers(min_value=100, max_value=2000))
+        block = ["[parameters]"] + [f"p{k} = \"p{k + 1} + 1\"" for k in range(n)] + [f"p{n} = 1"]
+        text = "\n".join(lines)
+        lines = (text.replace("[parameters]", "\n".join(block) + "\n", 1) if "[parameters]" in text
+                 else "\n".join(block) + "\n" + text).splitlines()
+    return path.name, "\n".join(lines) + "\n"
+
+
+class Hang(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise Hang
+
+
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=False)
+@given(spoiled_case())
+def test_a_spoiled_case_file_is_refused_in_one_line_or_works(tmp_path_factory, spoiled):
+    name, text = spoiled
+    path = tmp_path_factory.mktemp("hostile") / name
+    path.write_text(text)
+    reports = REPO / "reports"
+    before = {p: p.stat().st_mtime for p in reports.rglob("*")} if reports.exists() else {}
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, LIMIT_S)
+    t0 = time.perf_counter()
+    try:
+        case = load_case(str(path))
+        for run in case.runs():
+            build_scene(run)
+    except CaseError as exc:
+        message = str(exc)
+        assert message.startswith(str(path)), message
+        assert "\n" not in message and len(message) < 2000, message[:300]
+    except Hang:
+        pytest.fail(f"{name} spoiled as below did not finish in {LIMIT_S:g} s:\n{text[:3000]}")
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert time.perf_counter() - t0 < LIMIT_S
+    after = {p: p.stat().st_mtime for p in reports.rglob("*")} if reports.exists() else {}
+    assert after == before, "validation wrote under reports/"
+
+
+# ---------------------------------------------------------------- each class measured in issue 15
+
+BASE = (REPO / "benchmarks" / "cases" / "hydrostatic.toml").read_text()
+DAM = (REPO / "benchmarks" / "cases" / "dam_break.toml").read_text()
+
+
+def _sub(text, old, new):
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+HOSTILE = [
+    ("arrays nested thousands deep", _sub(BASE, "[time]", "[time]\nx = " + "[" * 3000 + "]" * 3000),
+     "not valid TOML"),
+    ("an integer of 5000 digits", _sub(BASE, "end = 2.0", "end = " + "9" * 5000), "not valid TOML"),
+    ("a complex result", _sub(BASE, 'dt = "0.125 * spacing / sqrt(g * H)"', 'dt = "(-1) ** 0.5"'),
+     "not a real number"),
+    ("an expression of thousands of terms",
+     _sub(BASE, 'dt = "0.125 * spacing / sqrt(g * H)"', 'dt = "' + "+".join(["1e-6"] * 3000) + '"'),
+     "characters (at most 1000)"),
+    ("a parameter named pi", _sub(BASE, "[parameters]", "[parameters]\npi = 3"), "is a function or constant"),
+    ("resolution 1e30", _sub(_sub(_sub(BASE, "resolution = [40, 20, 80]", "resolution = [1e30]"),
+                              "quick = { resolution = [20] }", "quick = { resolution = [1e30] }"),
+                         "default = { resolution = [20, 40] }", "default = { resolution = [1e30] }"), "particles"),
+    ("a tank of 1e30 m", _sub(BASE, 'size = ["W", "1.5 * H"]', 'size = ["1e30", "1.5 * H"]'), "particles"),
+    ("end = 1e30", _sub(BASE, "end = 2.0", "end = 1e30"), "[time]"),
+    ("a million frames of a large tank", _sub(_sub(BASE, "end = 2.0", "end = 20000.0"), "output_interval = 0.02",
+                                              "output_interval = 0.02"), "frames"),
+    ("h_factor 5e-324", _sub(BASE, "h_factor = 2.0", "h_factor = 5e-324"), "h_factor: must be >= 1"),
+    ("wall_layers as a superscript digit", _sub(BASE, "[[geometry.fluid]]", '[geometry]\nwall_layers = "²"\n\n[[geometry.fluid]]'),
+     "wall_layers: must be 'auto' or a whole number"),
+    ("no physics module", _sub(BASE, 'modules = ["gravity", "viscosity", "free_surface"]', "modules = []"),
+     "at least one module"),
+    ("a window that is not one", _sub(BASE, "window = [1.0, 2.0]", 'window = "garbage"'), "must be [t0, t1]"),
+    ("a data set path", _sub(DAM, 'dataset = "figure3"', 'dataset = "../../etc/passwd"'), "must be one of 'figure3'"),
+    ("a case name that escapes", _sub(BASE, 'name = "hydrostatic"', 'name = "../../../tmp/x"'), "[case] name"),
+]
+
+
+@pytest.mark.parametrize("what,text,expected", HOSTILE, ids=[h[0] for h in HOSTILE])
+def test_each_hostile_class_is_refused_in_one_line(tmp_path, what, text, expected):
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    t0 = time.perf_counter()
+    with pytest.raises(CaseError) as exc:
+        for run in load_case(str(path)).runs():
+            build_scene(run)
+    message = str(exc.value)
+    assert message.startswith(str(path)) and "\n" not in message and len(message) < 1000, message[:300]
+    assert expected in message, message[:300]
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_thousands_of_parameters_in_reverse_order_resolve_at_once(tmp_path):
+    n = 2000
+    block = "[parameters]\n" + "\n".join(f'p{k} = "p{k + 1} + 1"' for k in range(n)) + f"\np{n} = 1\n"
+    path = tmp_path / "case.toml"
+    path.write_text(_sub(BASE, "[parameters]", block))
+    t0 = time.perf_counter()
+    run = load_case(str(path)).runs({"resolution": 20})[0]
+    assert time.perf_counter() - t0 < 2.0
+    assert run.parameters["p0"] == n + 1

@@ -256,8 +256,10 @@ class ISPHNumba(Backend):
                 for key, val in heat_model.frame(inv).items():
                     frames[key].append(val)
 
+        step_loop = stepper.advance_capillary if cap.on else stepper.advance
+
         def advance(k, k_out, nl):
-            return stepper.advance(parts, nl, settings, cap, log, k, k_out)
+            return step_loop(parts, nl, settings, cap, log, k, k_out)
 
         # compile (or load from the cache) before the clock starts: no steps are taken
         with clock.phase("compilation"):

@@ -109,120 +109,133 @@ def _finish_step(pos, pos_old, vel, mass, dt, bounds, fluid):
     return ke, vmax, bad == 0, out == 0
 
 
-@njit(cache=True)
-def advance(parts, nl, s, cap, log, step, step_end):
-    """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
-    the time step is fixed, and output times are whole numbers of steps, because
-    eq. (9) divides the correction displacement by dt and a sliver of a step
-    would turn it into an enormous velocity).
+def _step_loop(with_capillary: bool):
+    """The step loop, compiled with or without the capillary force: ``with_capillary`` is a
+    constant of the closure, so numba prunes the dead branch, and a case without surface
+    tension neither compiles nor runs the capillary code (a tension-free run on an empty
+    numba cache: 69 -> 42 s; a drop: 72 -> 70 s); each loop is cached apart."""
 
-    ``parts`` (:class:`~.state.Particles`) is advanced in place; ``nl`` is the
-    neighbour list, ``s`` the :class:`~.state.StepSettings`, ``cap`` the
-    ``common.surface_tension.Capillary`` work space, ``log`` the :class:`~.state.StepLog`.
-    Returns (status, step, nl, n_rebuilds).
-    """
-    pos = parts.pos
-    vel = parts.vel
-    kind = parts.kind
-    rho = parts.rho
-    n = pos.shape[0]
-    v0 = np.empty_like(vel)
-    acc = np.zeros_like(vel)
-    pos_old = np.empty_like(pos)
-    err = np.zeros(n)
-    werr = np.zeros(n)
-    pe = np.zeros(n)
-    target = np.zeros(n)
-    offset = np.zeros(n)
-    phase = log.phase_ns
-    dt = s.dt
-    n_rebuilds = 0
-    k = step
-    status = STATUS_OK
-    while k < step_end:
-        t = k * dt
-        t0 = now_ns()
-        status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
-        n_rebuilds += rebuilt
-        t1 = now_ns()
-        phase[PHASE_NEIGHBOURS] += t1 - t0
-        if status != STATUS_OK:
-            break
-        fluid = nl.fluid
-        gf = gravity_factor(t, s.gravity_ramp)
-        # 0. surface tension (when on): Laplace pressure of the surface layer at the
-        #    positions at the start of the step, an external force like gravity
-        if cap.on:
-            capillary_acceleration(pos, kind, parts.mass, rho, nl, s.hk, s.grad_mode, cap)
-        t2 = now_ns()
-        phase[PHASE_SURFACE] += t2 - t1
-        # 1. explicit terms, and (with the last stage) 2. the inertial move
-        if s.viscous or s.av_alpha > 0.0:
-            stages = RK_STAGES[4 - s.stages:]
-            for q in range(stages.shape[0]):
-                viscous_acceleration(pos, vel, parts.mass, rho, parts.mu, kind, fluid, nl.start, nl.index, s.hk,
-                                     s.av_alpha, s.av_c, acc)
-                _explicit_update(vel, v0, acc, dt, stages[q], gf * s.gx, gf * s.gy, cap.on, cap.acc,
-                                 q == 0, q == stages.shape[0] - 1, pos, pos_old, fluid)
-        else:
-            acc[:, :] = 0.0
-            _explicit_update(vel, v0, acc, dt, 1.0, gf * s.gx, gf * s.gy, cap.on, cap.acc, True, True, pos,
-                             pos_old, fluid)
-        t3 = now_ns()
-        phase[PHASE_EXPLICIT] += t3 - t2
-        status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
-        n_rebuilds += rebuilt
-        t4 = now_ns()
-        phase[PHASE_NEIGHBOURS] += t4 - t3
-        if status != STATUS_OK:
-            break
-        fluid = nl.fluid
-        # 3. free surface (only when the correction uses the flags; otherwise the
-        #    flags are computed for the output frames alone)
-        if s.surface_mode != 2:
-            centroid_offset(pos, fluid, nl.start, nl.index, s.hk, offset)
-            flag_surface(offset, kind, s.surface_threshold, parts.surf)
-        t5 = now_ns()
-        phase[PHASE_SURFACE] += t5 - t4
-        # 4. density homogenisation
-        gwx = gf * s.gx if s.wall_gravity else 0.0
-        gwy = gf * s.gy if s.wall_gravity else 0.0
-        it, emax, ok = correct_density(pos, parts.mass, kind, parts.rho0, rho, parts.deficit, parts.surf, nl, s.hk,
-                                       s.alpha, dt, s.tol, s.min_iterations, s.max_iterations, s.one_sided,
-                                       s.surface_mode, s.grad_mode, gwx, gwy, s.rate_limit, target, err, werr, pe,
-                                       acc, parts.pressure)
-        if s.use_deficit:
-            if s.surface_mode == 2:
-                # rho already holds summation + deficit at the final positions
-                relax_deficit(rho, parts.rho0, fluid, s.tol, parts.deficit, True)
+    @njit(cache=True)
+    def advance(parts, nl, s, cap, log, step, step_end):
+        """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
+        the time step is fixed, and output times are whole numbers of steps, because
+        eq. (9) divides the correction displacement by dt and a sliver of a step
+        would turn it into an enormous velocity).
+
+        ``parts`` (:class:`~.state.Particles`) is advanced in place; ``nl`` is the
+        neighbour list, ``s`` the :class:`~.state.StepSettings`, ``cap`` the
+        ``common.surface_tension.Capillary`` work space, ``log`` the :class:`~.state.StepLog`.
+        Returns (status, step, nl, n_rebuilds).
+        """
+        pos = parts.pos
+        vel = parts.vel
+        kind = parts.kind
+        rho = parts.rho
+        n = pos.shape[0]
+        v0 = np.empty_like(vel)
+        acc = np.zeros_like(vel)
+        pos_old = np.empty_like(pos)
+        err = np.zeros(n)
+        werr = np.zeros(n)
+        pe = np.zeros(n)
+        target = np.zeros(n)
+        offset = np.zeros(n)
+        phase = log.phase_ns
+        dt = s.dt
+        n_rebuilds = 0
+        k = step
+        status = STATUS_OK
+        while k < step_end:
+            t = k * dt
+            t0 = now_ns()
+            status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
+            n_rebuilds += rebuilt
+            t1 = now_ns()
+            phase[PHASE_NEIGHBOURS] += t1 - t0
+            if status != STATUS_OK:
+                break
+            fluid = nl.fluid
+            gf = gravity_factor(t, s.gravity_ramp)
+            # 0. surface tension (when on): Laplace pressure of the surface layer at the
+            #    positions at the start of the step, an external force like gravity
+            if with_capillary:
+                capillary_acceleration(pos, kind, parts.mass, rho, nl, s.hk, s.grad_mode, cap)
+            t2 = now_ns()
+            phase[PHASE_SURFACE] += t2 - t1
+            # 1. explicit terms, and (with the last stage) 2. the inertial move
+            if s.viscous or s.av_alpha > 0.0:
+                stages = RK_STAGES[4 - s.stages:]
+                for q in range(stages.shape[0]):
+                    viscous_acceleration(pos, vel, parts.mass, rho, parts.mu, kind, fluid, nl.start, nl.index, s.hk,
+                                         s.av_alpha, s.av_c, acc)
+                    _explicit_update(vel, v0, acc, dt, stages[q], gf * s.gx, gf * s.gy, with_capillary, cap.acc,
+                                     q == 0, q == stages.shape[0] - 1, pos, pos_old, fluid)
             else:
-                summation_density(pos, parts.mass, fluid, nl.start, nl.index, s.hk, err)
-                relax_deficit(err, parts.rho0, fluid, s.tol, parts.deficit, False)
-        t6 = now_ns()
-        phase[PHASE_CORRECTION] += t6 - t5
-        # 4b. optional safety net: no fluid particle behind a wall face
-        guarded = 0
-        if s.clearance > 0.0 and s.faces.shape[0] > 0:
-            guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
-        # 5. velocity from displacement
-        ke, vmax, finite, inside = _finish_step(pos, pos_old, vel, parts.mass, dt, s.bounds, fluid)
-        t = (k + 1) * dt
-        log.time[k] = t
-        log.dt[k] = dt
-        log.iterations[k] = it
-        log.max_error[k] = emax
-        log.kinetic_energy[k] = ke
-        log.max_speed[k] = vmax
-        log.guard_moves[k] = guarded
-        k += 1
-        phase[PHASE_UPDATE] += now_ns() - t6
-        if not finite:
-            status = STATUS_NONFINITE
-            break
-        if not ok:
-            status = STATUS_NOT_CONVERGED
-            break
-        if not inside:
-            status = STATUS_LEFT_DOMAIN
-            break
-    return status, k, nl, n_rebuilds
+                acc[:, :] = 0.0
+                _explicit_update(vel, v0, acc, dt, 1.0, gf * s.gx, gf * s.gy, with_capillary, cap.acc, True, True, pos,
+                                 pos_old, fluid)
+            t3 = now_ns()
+            phase[PHASE_EXPLICIT] += t3 - t2
+            status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
+            n_rebuilds += rebuilt
+            t4 = now_ns()
+            phase[PHASE_NEIGHBOURS] += t4 - t3
+            if status != STATUS_OK:
+                break
+            fluid = nl.fluid
+            # 3. free surface (only when the correction uses the flags; otherwise the
+            #    flags are computed for the output frames alone)
+            if s.surface_mode != 2:
+                centroid_offset(pos, fluid, nl.start, nl.index, s.hk, offset)
+                flag_surface(offset, kind, s.surface_threshold, parts.surf)
+            t5 = now_ns()
+            phase[PHASE_SURFACE] += t5 - t4
+            # 4. density homogenisation
+            gwx = gf * s.gx if s.wall_gravity else 0.0
+            gwy = gf * s.gy if s.wall_gravity else 0.0
+            it, emax, ok = correct_density(pos, parts.mass, kind, parts.rho0, rho, parts.deficit, parts.surf, nl, s.hk,
+                                           s.alpha, dt, s.tol, s.min_iterations, s.max_iterations, s.one_sided,
+                                           s.surface_mode, s.grad_mode, gwx, gwy, s.rate_limit, target, err, werr, pe,
+                                           acc, parts.pressure)
+            if s.use_deficit:
+                if s.surface_mode == 2:
+                    # rho already holds summation + deficit at the final positions
+                    relax_deficit(rho, parts.rho0, fluid, s.tol, parts.deficit, True)
+                else:
+                    summation_density(pos, parts.mass, fluid, nl.start, nl.index, s.hk, err)
+                    relax_deficit(err, parts.rho0, fluid, s.tol, parts.deficit, False)
+            t6 = now_ns()
+            phase[PHASE_CORRECTION] += t6 - t5
+            # 4b. optional safety net: no fluid particle behind a wall face
+            guarded = 0
+            if s.clearance > 0.0 and s.faces.shape[0] > 0:
+                guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
+            # 5. velocity from displacement
+            ke, vmax, finite, inside = _finish_step(pos, pos_old, vel, parts.mass, dt, s.bounds, fluid)
+            t = (k + 1) * dt
+            log.time[k] = t
+            log.dt[k] = dt
+            log.iterations[k] = it
+            log.max_error[k] = emax
+            log.kinetic_energy[k] = ke
+            log.max_speed[k] = vmax
+            log.guard_moves[k] = guarded
+            k += 1
+            phase[PHASE_UPDATE] += now_ns() - t6
+            if not finite:
+                status = STATUS_NONFINITE
+                break
+            if not ok:
+                status = STATUS_NOT_CONVERGED
+                break
+            if not inside:
+                status = STATUS_LEFT_DOMAIN
+                break
+        return status, k, nl, n_rebuilds
+
+    return advance
+
+
+#: the step loop of a case without surface tension, and of one with it (the backend picks)
+advance = _step_loop(False)
+advance_capillary = _step_loop(True)

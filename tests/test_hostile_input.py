@@ -142,7 +142,7 @@ HOSTILE = [
     ("wall_layers as a superscript digit", _sub(BASE, "[[geometry.fluid]]", '[geometry]\nwall_layers = "²"\n\n[[geometry.fluid]]'),
      "wall_layers: must be 'auto' or a whole number"),
     ("no physics module", _sub(BASE, 'modules = ["gravity", "viscosity", "free_surface"]', "modules = []"),
-     "at least one module"),
+     "must switch on at least one module"),
     ("a window that is not one", _sub(BASE, "window = [1.0, 2.0]", 'window = "garbage"'), "must be [t0, t1]"),
     ("a data set path", _sub(DAM, 'dataset = "figure3"', 'dataset = "../../etc/passwd"'), "must be one of 'figure3'"),
     ("a case name that escapes", _sub(BASE, 'name = "hydrostatic"', 'name = "../../../tmp/x"'), "[case] name"),

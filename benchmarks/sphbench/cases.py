@@ -154,8 +154,10 @@ def validate(raw: dict, file: str) -> None:
             continue
         if sec in raw:
             c.table(f"[{sec}]", raw[sec], schema)
-    if not raw["physics"].get("modules"):
-        c.fail("[physics] modules", f"must switch on at least one module; allowed: {', '.join(S.PHYSICS_MODULES)}")
+    if not raw["physics"].get("modules") and raw["case"].get("reference"):
+        # (a scene with no physics at all is a conformance check's, never a validation case's)
+        c.fail("[physics] modules", f"a case compared with a reference must switch on at least one module; "
+               f"allowed: {', '.join(S.PHYSICS_MODULES)}")
     num = raw["numerics"]
     if ("spacing" in num) == ("resolution" in num):
         c.fail("[numerics]", "give exactly one of 'spacing' and 'resolution'")

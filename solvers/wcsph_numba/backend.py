@@ -295,8 +295,9 @@ class WCSPHNumba(Backend):
         k = 0
         rebuilds = 0
         status = stepper.STATUS_OK
+        step_loop = stepper.advance_capillary if cap.on else stepper.advance
         with clock.phase("compilation"):    # compile (or load from the cache): no step is taken
-            stepper.advance(parts, nl, settings, cap, log, 0.0, 0.0, 0)
+            step_loop(parts, nl, settings, cap, log, 0.0, 0.0, 0)
             if surface_on:
                 surface_flags(nl)
         wall0 = time.perf_counter()
@@ -309,7 +310,7 @@ class WCSPHNumba(Backend):
             while t < t_out and status == stepper.STATUS_OK:
                 if k >= len(log.time) - 1:
                     log = grown(log)
-                status, t, k, nl, nr = stepper.advance(parts, nl, settings, cap, log, t, t_out, k)
+                status, t, k, nl, nr = step_loop(parts, nl, settings, cap, log, t, t_out, k)
                 rebuilds += nr
             if status != stepper.STATUS_OK:
                 break      # the frames so far (all at output times) are the partial result

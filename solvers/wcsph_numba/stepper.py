@@ -70,39 +70,49 @@ DIFFUSION_MOLTENI = 1
 DIFFUSION_ANTUONO = 2
 
 
-@njit(cache=True)
-def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, phase):
-    """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of the fluid rows at the state
-    (pos, vel, rho).
+def _rates(with_capillary: bool):
+    """The rates with or without the capillary force (a closure constant: numba prunes the
+    dead branch, so a case without surface tension does not compile the capillary code)."""
 
-    Fills ``p`` (fluid: Tait; walls: extrapolated), the wall rows of ``rho`` (Tait
-    density of the wall pressure) and ``pr2`` = p / rho^2.  With surface tension on, adds the
-    capillary force of ``common.surface_tension`` (``cap``) on the surface layer.
-    Returns max |acc| over the fluid rows."""
-    pos = parts.pos
-    fluid = nl.fluid
-    walls = nl.walls
-    t0 = now_ns()
-    tait_pressure(parts.rho, parts.rho0, parts.b, fluid, TAIT_GAMMA, parts.p)
-    extrapolate_wall_pressure(pos, parts.kind, parts.p, parts.rho, ones, walls, nl.start, nl.index, s.hk, gx, gy, parts.p)
-    tait_density(parts.p, parts.rho0, parts.b, walls, TAIT_GAMMA, parts.rho)
-    pressure_over_density2(parts.p, parts.rho, fluid, pr2)
-    pressure_over_density2(parts.p, parts.rho, walls, pr2)
-    use_gradient = s.diffusion == DIFFUSION_ANTUONO
-    if use_gradient:
-        renormalised_density_gradient(pos, parts.mass, parts.rho, parts.kind, fluid, nl.start, nl.index, s.hk, grad)
-    pair_rates(pos, parts.vel, parts.mass, parts.kind, pr2, parts.rho, parts.mu, fluid, nl.start, nl.index,
-               s.hk, s.grad_mode, s.pressure_scale, s.viscous,
-               s.delta * s.hk * s.c0 if s.diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
-    t1 = now_ns()
-    phase[PHASE_RATES] += t1 - t0
-    if cap.on:
-        capillary_acceleration(pos, parts.kind, parts.mass, parts.rho, nl, s.hk, s.grad_mode, cap)
-    t2 = now_ns()
-    phase[PHASE_SURFACE] += t2 - t1
-    amax = _add_body_forces(acc, gx, gy, cap.on, cap.acc, fluid)
-    phase[PHASE_RATES] += now_ns() - t2
-    return amax
+    @njit(cache=True)
+    def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, phase):
+        """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of the fluid rows at the state
+        (pos, vel, rho).
+
+        Fills ``p`` (fluid: Tait; walls: extrapolated), the wall rows of ``rho`` (Tait
+        density of the wall pressure) and ``pr2`` = p / rho^2.  With surface tension on, adds the
+        capillary force of ``common.surface_tension`` (``cap``) on the surface layer.
+        Returns max |acc| over the fluid rows."""
+        pos = parts.pos
+        fluid = nl.fluid
+        walls = nl.walls
+        t0 = now_ns()
+        tait_pressure(parts.rho, parts.rho0, parts.b, fluid, TAIT_GAMMA, parts.p)
+        extrapolate_wall_pressure(pos, parts.kind, parts.p, parts.rho, ones, walls, nl.start, nl.index, s.hk, gx, gy, parts.p)
+        tait_density(parts.p, parts.rho0, parts.b, walls, TAIT_GAMMA, parts.rho)
+        pressure_over_density2(parts.p, parts.rho, fluid, pr2)
+        pressure_over_density2(parts.p, parts.rho, walls, pr2)
+        use_gradient = s.diffusion == DIFFUSION_ANTUONO
+        if use_gradient:
+            renormalised_density_gradient(pos, parts.mass, parts.rho, parts.kind, fluid, nl.start, nl.index, s.hk, grad)
+        pair_rates(pos, parts.vel, parts.mass, parts.kind, pr2, parts.rho, parts.mu, fluid, nl.start, nl.index,
+                   s.hk, s.grad_mode, s.pressure_scale, s.viscous,
+                   s.delta * s.hk * s.c0 if s.diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
+        t1 = now_ns()
+        phase[PHASE_RATES] += t1 - t0
+        if with_capillary:
+            capillary_acceleration(pos, parts.kind, parts.mass, parts.rho, nl, s.hk, s.grad_mode, cap)
+        t2 = now_ns()
+        phase[PHASE_SURFACE] += t2 - t1
+        amax = _add_body_forces(acc, gx, gy, with_capillary, cap.acc, fluid)
+        phase[PHASE_RATES] += now_ns() - t2
+        return amax
+
+    return rates
+
+
+rates = _rates(False)
+rates_capillary = _rates(True)
 
 
 @njit(cache=True, parallel=True)
@@ -183,92 +193,108 @@ def _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt):
         pos[i, 1] += 0.5 * dt * vel[i, 1]
 
 
-@njit(cache=True)
-def advance(parts, nl, s, cap, log, t, t_end, step):
-    """Advance from time ``t`` (step number ``step``) to ``t_end`` exactly.
+def _step_loop(with_capillary: bool):
+    """The step loop with or without the capillary force (as ``_rates``; each cached apart)."""
 
-    Diagnostics of step k go into ``log``[k]; its arrays must be long enough (the
-    caller sizes them from the smallest possible dt and grows them between calls).
-    Returns (status, t, step, nl, n_rebuilds)."""
-    pos = parts.pos
-    vel = parts.vel
-    rho = parts.rho
-    kind = parts.kind
-    n = pos.shape[0]
-    pos0 = np.empty_like(pos)
-    pos_guard = np.empty_like(pos)
-    vel0 = np.empty_like(vel)
-    rho_step = np.empty(n)
-    acc = np.zeros_like(vel)
-    grad = np.zeros_like(pos)
-    drho = np.zeros(n)
-    ones = np.ones(n)
-    pr2 = np.zeros(n)
-    phase = log.phase_ns
-    n_rebuilds = 0
-    status = STATUS_OK
-    k = step
-    ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, nl.fluid, s.bounds)
-    while t < t_end and k < log.time.shape[0]:
-        gf = gravity_factor(t, s.gravity_ramp)
-        amax = rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
-        t0 = now_ns()
-        dt, code = stable_dt(s.hk, s.c0, vmax, s.nu_max, amax, s.dt_max, s.dt_capillary)
-        remaining = t_end - t
-        if dt >= remaining * (1.0 - 1e-9):
-            dt = remaining
-            code = DT_OUTPUT
-        elif 2.0 * dt > remaining:
-            dt = 0.5 * remaining
-            code = DT_OUTPUT
-        if dt < s.dt_min:
-            status = STATUS_DT_COLLAPSED
-            break
-        # predictor: half a step
-        _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, nl.fluid, 0.5 * dt)
-        t1 = now_ns()
-        phase[PHASE_UPDATE] += t1 - t0
-        status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
-        n_rebuilds += rebuilt
-        phase[PHASE_NEIGHBOURS] += now_ns() - t1
-        if status != STATUS_OK:
-            break
-        gf = gravity_factor(t + 0.5 * dt, s.gravity_ramp)
-        rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
-        t2 = now_ns()
-        # corrector: the full step with the mid-step rates
-        fluid = nl.fluid
-        _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt)
-        guarded = 0
-        if s.clearance > 0.0 and s.faces.shape[0] > 0:
-            pos_guard[:, :] = pos
-            guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
-            if guarded > 0:
-                stop_velocity_into_walls(pos_guard, pos, vel, fluid)
-        t3 = now_ns()
-        phase[PHASE_UPDATE] += t3 - t2
-        status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
-        n_rebuilds += rebuilt
-        t4 = now_ns()
-        phase[PHASE_NEIGHBOURS] += t4 - t3
-        t = t_end if code == DT_OUTPUT and dt == remaining else t + dt
+    @njit(cache=True)
+    def advance(parts, nl, s, cap, log, t, t_end, step):
+        """Advance from time ``t`` (step number ``step``) to ``t_end`` exactly.
+
+        Diagnostics of step k go into ``log``[k]; its arrays must be long enough (the
+        caller sizes them from the smallest possible dt and grows them between calls).
+        Returns (status, t, step, nl, n_rebuilds)."""
+        pos = parts.pos
+        vel = parts.vel
+        rho = parts.rho
+        kind = parts.kind
+        n = pos.shape[0]
+        pos0 = np.empty_like(pos)
+        pos_guard = np.empty_like(pos)
+        vel0 = np.empty_like(vel)
+        rho_step = np.empty(n)
+        acc = np.zeros_like(vel)
+        grad = np.zeros_like(pos)
+        drho = np.zeros(n)
+        ones = np.ones(n)
+        pr2 = np.zeros(n)
+        phase = log.phase_ns
+        n_rebuilds = 0
+        status = STATUS_OK
+        k = step
         ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, nl.fluid, s.bounds)
-        emax = _max_density_error(rho, parts.rho0, nl.fluid)
-        log.time[k] = t
-        log.dt[k] = dt
-        log.binding[k] = code
-        log.kinetic_energy[k] = ke
-        log.max_speed[k] = vmax
-        log.guard_moves[k] = guarded
-        log.max_error[k] = emax
-        k += 1
-        phase[PHASE_UPDATE] += now_ns() - t4
-        if status != STATUS_OK:
-            break
-        if not finite:
-            status = STATUS_NONFINITE
-            break
-        if not inside:
-            status = STATUS_LEFT_DOMAIN
-            break
-    return status, t, k, nl, n_rebuilds
+        while t < t_end and k < log.time.shape[0]:
+            gf = gravity_factor(t, s.gravity_ramp)
+            if with_capillary:
+                amax = rates_capillary(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+            else:
+                amax = rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+            t0 = now_ns()
+            dt, code = stable_dt(s.hk, s.c0, vmax, s.nu_max, amax, s.dt_max, s.dt_capillary)
+            remaining = t_end - t
+            if dt >= remaining * (1.0 - 1e-9):
+                dt = remaining
+                code = DT_OUTPUT
+            elif 2.0 * dt > remaining:
+                dt = 0.5 * remaining
+                code = DT_OUTPUT
+            if dt < s.dt_min:
+                status = STATUS_DT_COLLAPSED
+                break
+            # predictor: half a step
+            _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, nl.fluid, 0.5 * dt)
+            t1 = now_ns()
+            phase[PHASE_UPDATE] += t1 - t0
+            status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
+            n_rebuilds += rebuilt
+            phase[PHASE_NEIGHBOURS] += now_ns() - t1
+            if status != STATUS_OK:
+                break
+            gf = gravity_factor(t + 0.5 * dt, s.gravity_ramp)
+            if with_capillary:
+                rates_capillary(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+            else:
+                rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+            t2 = now_ns()
+            # corrector: the full step with the mid-step rates
+            fluid = nl.fluid
+            _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt)
+            guarded = 0
+            if s.clearance > 0.0 and s.faces.shape[0] > 0:
+                pos_guard[:, :] = pos
+                guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
+                if guarded > 0:
+                    stop_velocity_into_walls(pos_guard, pos, vel, fluid)
+            t3 = now_ns()
+            phase[PHASE_UPDATE] += t3 - t2
+            status, rebuilt, nl = refresh(nl, pos, kind, s.skin, s.bounds)
+            n_rebuilds += rebuilt
+            t4 = now_ns()
+            phase[PHASE_NEIGHBOURS] += t4 - t3
+            t = t_end if code == DT_OUTPUT and dt == remaining else t + dt
+            ke, vmax, finite, inside = fluid_stats(pos, vel, parts.mass, nl.fluid, s.bounds)
+            emax = _max_density_error(rho, parts.rho0, nl.fluid)
+            log.time[k] = t
+            log.dt[k] = dt
+            log.binding[k] = code
+            log.kinetic_energy[k] = ke
+            log.max_speed[k] = vmax
+            log.guard_moves[k] = guarded
+            log.max_error[k] = emax
+            k += 1
+            phase[PHASE_UPDATE] += now_ns() - t4
+            if status != STATUS_OK:
+                break
+            if not finite:
+                status = STATUS_NONFINITE
+                break
+            if not inside:
+                status = STATUS_LEFT_DOMAIN
+                break
+        return status, t, k, nl, n_rebuilds
+
+    return advance
+
+
+#: the step loop of a case without surface tension, and of one with it (the backend picks)
+advance = _step_loop(False)
+advance_capillary = _step_loop(True)

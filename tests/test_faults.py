@@ -17,40 +17,17 @@ from sphbench import runner
 from sphbench.cases import CaseError, load_case
 from sphbench.distributed_runs import is_complete
 
-LONG = """
-[case]
-name = "{name}"
-description = "A tiny hydrostatic tank run for long, to be interrupted."
-reference = "hydrostatic"
-[parameters]
-H = 0.02
-g = 9.81
-[[geometry.fluid]]
-material = "water"
-origin = [0.0, 0.0]
-size = ["2 * H", "H"]
-[[geometry.tank]]
-origin = [0.0, 0.0]
-size = ["2 * H", "1.5 * H"]
-[physics]
-modules = ["gravity", "viscosity", "free_surface"]
-gravity = "g"
-gravity_ramp_time = 0.1
-[numerics]
-resolution = 8
-resolution_length = "H"
-dt = "0.125 * spacing / sqrt(g * H)"
-[time]
-end = {end}
-output_interval = 0.02
-[metrics]
-window = [0.15, 0.3]
-"""
+from test_bench import TINY     # the bench tests' tiny tank
+
+
+def _text(name: str, end: float) -> str:
+    """The tiny tank named ``name``, run to ``end`` [s]."""
+    return TINY.replace('name = "tiny_tank"', f'name = "{name}"').replace("end = 0.3", f"end = {end}")
 
 
 def _case(tmp_path, name="long_tank", end=1000.0):
     path = tmp_path / f"{name}.toml"
-    path.write_text(LONG.format(name=name, end=end))
+    path.write_text(_text(name, end))
     return path
 
 
@@ -152,8 +129,8 @@ def test_an_output_folder_that_cannot_be_written_is_refused_before_computing(tmp
 @pytest.mark.parametrize("name", ["../../../tmp/x", "/abs/path", "..", "", "a\x00b", "has space", "x" * 65])
 def test_a_case_name_that_could_leave_the_runs_folder_is_refused(tmp_path, name):
     path = tmp_path / "bad.toml"
-    path.write_text(LONG.format(name="PLACEHOLDER", end=1.0).replace('"PLACEHOLDER"', repr(name).replace("'", '"')
-                                                                      if "\x00" not in name else '"a\\u0000b"'))
+    toml_name = '"a\\u0000b"' if "\x00" in name else '"' + name + '"'
+    path.write_text(_text("PLACEHOLDER", 1.0).replace('"PLACEHOLDER"', toml_name))
     with pytest.raises(CaseError, match=r"\[case\] name.*must be a letter"):
         load_case(str(path))
 

@@ -38,7 +38,7 @@ HOSTILE_VALUES = [
 ]
 
 
-def _numeric_lines(text: str) -> list[int]:
+def _keyed_lines(text: str) -> list[int]:
     return [i for i, line in enumerate(text.splitlines())
             if "=" in line and not line.lstrip().startswith(("#", "[")) and line.split("=", 1)[0].strip()]
 
@@ -48,12 +48,12 @@ def spoiled_case(draw):
     path = draw(st.sampled_from(CASES))
     lines = path.read_text().splitlines()
     what = draw(st.sampled_from(["value", "value", "value", "delete", "misspell", "junk", "parameters"]))
-    keyed = _numeric_lines(path.read_text())
+    keyed = _keyed_lines(path.read_text())
     i = draw(st.sampled_from(keyed))
     key = lines[i].split("=", 1)[0]
     if what == "value":
         value = draw(st.one_of(st.sampled_from(HOSTILE_VALUES),
-                               st.floats(allow_nan=True, allow_infinity=True).map(lambda x: repr(x).replace("inf", "inf")),
+                               st.floats(allow_nan=True, allow_infinity=True).map(repr),
                                st.integers(min_value=-10 ** 30, max_value=10 ** 30).map(str),
                                st.text(max_size=12).map(lambda s: '"' + s.replace("\\", "").replace('"', "") + '"')))
         lines[i] = f"{key}= {value}"

@@ -489,9 +489,9 @@ def _resolve_parameters(values: dict[str, Any], c: _Checker) -> dict[str, float]
     params: dict[str, float] = {}
     state: dict[str, int] = {}               # 1: being resolved, 2: done
     for root in values:
-        stack = [(root, iter(sorted(deps[root])))]
         if root in state:
             continue
+        stack = [(root, iter(sorted(deps[root])))]
         state[root] = 1
         while stack:
             k, it = stack[-1]

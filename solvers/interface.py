@@ -70,6 +70,12 @@ STEP_DIAGNOSTICS = {
     "kinetic_energy": ("J m-1", "kinetic energy of the fluid per unit depth"),
     "max_speed": ("m s-1", "largest fluid particle speed"),
     "wall_guard_moves": ("1", "fluid particles the wall safety net moved off a wall face in the step"),
+    "wall_contact_moves": ("1", "wall-contact projections of fluid particles in the step (all correction passes)"),
+    "wall_contact_impulse_x": ("kg s-1", "x-momentum per metre of depth the wall contact gave the fluid in the step"),
+    "wall_contact_impulse_y": ("kg s-1", "y-momentum per metre of depth the wall contact gave the fluid in the step"),
+    "wall_contact_pushes": ("1", "fluid particles the wall contact pressure pushed (the step's mid-step rates)"),
+    "wall_contact_force_x": ("N m-1", "x-force per metre of depth of the wall contact pressure on the fluid"),
+    "wall_contact_force_y": ("N m-1", "y-force per metre of depth of the wall contact pressure on the fluid"),
     # thermal runs (heat_conduction on)
     "thermal_energy": ("J m-1", "sensible + latent energy of the conducting particles (enthalpy sum, 0 at the solidus)"),
     "wall_heat_fixed": ("J m-1", "heat conducted in through fixed-temperature walls since t = 0"),

@@ -42,22 +42,43 @@ def quick_dam_break(tmp_path_factory):
     return run_one(run, "isph-numba", out_dir=tmp_path_factory.mktemp("runs"), progress=False)
 
 
+def early_front_deviation(front_T, front_Z):
+    """Relative deviation of a run's front from Martin & Moyce's first five points
+    (T <= 3.4: Z from 1.2 to 4.1)."""
+    exp = martin_moyce.load_front("figure3")
+    early = exp["T"].values <= 3.4
+    Z = np.interp(exp["T"].values[early], front_T, front_Z)
+    return (Z - exp["Z"].values[early]) / exp["Z"].values[early]
+
+
+def early_front_is_right(rel):
+    """The experiment's gate opened in finite time, so a simulation released at once leads
+    early on (PySPH's WCSPH: +12 to +14 %; isph-numba at a/dx = 20: +3 to +12 %): ahead by
+    at most 20 %, and never behind by more than the digitisation (5 %)."""
+    return bool(np.all((rel > -0.05) & (rel < 0.20)))
+
+
 def test_early_front_follows_martin_and_moyce(quick_dam_break):
     res = quick_dam_break
     assert res.status == "ok", res.message
     ds = res.dataset
-    exp = martin_moyce.load_front("figure3")
-    early = exp["T"].values <= 3.4                     # 5 points, Z from 1.2 to 4.1
-    Z = np.interp(exp["T"].values[early], ds["front_T"].values, ds["front_Z"].values)
-    rel = (Z - exp["Z"].values[early]) / exp["Z"].values[early]
-    # the experiment's gate opened in finite time, so a simulation leads early on
-    # (PySPH's WCSPH: +12 to +14 %); 20 % at a/dx = 20 is the stated tolerance
-    assert np.all(np.abs(rel) < 0.20), rel
+    rel = early_front_deviation(ds["front_T"].values, ds["front_Z"].values)
+    assert early_front_is_right(rel), rel
     # and it stays under the shallow-water (Ritter) front, an upper bound
     assert np.all(ds["front_Z"].values <= martin_moyce.ritter_front(ds["front_T"].values) + 0.05)
-    # (no wall-crossing assertion here: with the default wall safety net on, wall_crossings
-    # is 0 by construction; the net's work is reported as wall_guard_moves instead)
-    assert np.isfinite(res.metrics["wall_guard_moves"])
+    # the walls hold the surge by their boundary condition (the safety net is off): nothing
+    # behind a wall, and the contact gave the fluid an upward push (the floor's), recorded
+    assert res.metrics["wall_crossings"] == 0
+    assert res.metrics["wall_guard_moves"] == 0
+    assert ds["wall_contact_impulse_y"].sum() > 0 and res.metrics["wall_contact_momentum"] > 0
+
+
+def test_the_early_front_check_rejects_a_column_at_rest_and_a_late_release():
+    T = np.linspace(0.0, 4.0, 81)
+    assert not early_front_is_right(early_front_deviation(T, np.ones_like(T)))   # -18 % ... -76 %
+    ritter = martin_moyce.ritter_front(T)
+    assert not early_front_is_right(early_front_deviation(T + 0.8, ritter))      # the Ritter front, 0.8 late
+    assert not early_front_is_right(early_front_deviation(T, ritter))            # and on time: too fast
 
 
 def test_column_collapsing_both_ways_stays_mirror_symmetric(tmp_path):

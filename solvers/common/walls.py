@@ -42,7 +42,8 @@ def extrapolate_wall_pressure(pos, kind, p, rho, rho_scale, rows, start, index, 
 
 @njit(cache=True, parallel=True)
 def keep_off_wall_faces(pos, rows, faces, clearance, depth):
-    """Safety net against wall penetration: a fluid particle closer than
+    """Safety net against wall penetration (off by default in both backends since the
+    wall-contact constraint, ``common.wall_contact``, holds the fluid): a fluid particle closer than
     ``clearance`` [m] to a wall face (or behind it, up to ``depth`` inside the
     wall) is moved along the face normal back to ``clearance``.
 

@@ -61,6 +61,8 @@ class ISPHNumba(Backend):
         "pressure_output": (None, "reported pressure: 'particle' (each particle's recovered pressure) or "
                             "'kernel-average' (its Shepard kernel average over fluid and wall neighbours)"),
         "wall_pressure_gravity": (None, "walls add Adami (2012)'s hydrostatic term to the fluid mean (true/false)"),
+        "wall_contact": (None, "wall contact constraint: the wall's share of a fluid particle's density may not exceed "
+                         "its value this many spacings off the wall face (0 = off; common/wall_contact.py)"),
         "wall_clearance": (None, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
         "compression_rate_limit": (None, "under-dense particles may not be compressed beyond the tolerance per step (true/false)"),
         "correction_alpha": (1.0, "fictitious step dt* = alpha h_k / c (stable up to ~1.5 with support 2h)"),
@@ -127,6 +129,7 @@ class ISPHNumba(Backend):
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
                                 ("thermal_dt_factor", 0.0, True),
                                 ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False),
+                                ("wall_contact", 0.0, False),
                                 ("curvature_fit_radius", 0.0, True)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > lo if strict else v >= lo):
@@ -198,6 +201,7 @@ class ISPHNumba(Backend):
             grad_mode=_GRAD_MODES[opts["pressure_kernel_gradient"]],
             wall_gravity=bool(opts["wall_pressure_gravity"]), rate_limit=bool(opts["compression_rate_limit"]),
             faces=np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6),
+            contact=float(opts["wall_contact"]) * d,
             clearance=float(opts["wall_clearance"]) * d, wall_depth=float(num.get("wall_layers", 4)) * d)
         cap = self._capillary(scene, opts, mat, n, thr, d)
         heat_model = thermal.Thermal(scene, order, pos, kind, parts.mass, rho, hk, opts) if heat else None
@@ -313,6 +317,8 @@ class ISPHNumba(Backend):
             "max_correction_iterations": int(log.iterations[:k].max()) if k else 0,
             "neighbour_rebuilds": rebuilds,
             "wall_guard_moves_total": int(log.guard_moves[:k].sum()),
+            "wall_contact_moves_total": int(log.contact_moves[:k].sum()),
+            "wall_contact_moves_per_step_max": int(log.contact_moves[:k].max()) if k else 0,
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
             "explicit_integrator": _INTEGRATORS[stages],
@@ -367,6 +373,9 @@ class ISPHNumba(Backend):
                 "kinetic_energy": log.kinetic_energy[:k].copy(),
                 "max_speed": log.max_speed[:k].copy(),
                 "wall_guard_moves": log.guard_moves[:k].copy(),
+                "wall_contact_moves": log.contact_moves[:k].copy(),
+                "wall_contact_impulse_x": log.contact_impulse_x[:k].copy(),
+                "wall_contact_impulse_y": log.contact_impulse_y[:k].copy(),
             },
         )
 

@@ -63,6 +63,12 @@ Options (see the backend's documentation for measured effects):
   kernel mean of the fluid errors (``walls.extrapolate_wall_pressure``); without it the bottom
   wall is under-pressed and the two fluid rows above it carry +-8 % errors.
 
+* ``contact`` (walls): the wall-contact constraint of ``common.wall_contact`` -- the wall's
+  share of a fluid particle's density at most its value ``contact`` off the face -- is
+  projected before every evaluation of the densities, so the loop ends with both the density
+  and the contact constraint met.  Without it the kernel wall lets an under-dense particle (a
+  film, a surge tip, a contact line) through: it carries no compressive pressure.
+
 Returns the number of iterations done, the final max error and whether the
 loop converged; the caller stops the run when it did not.
 """
@@ -70,6 +76,7 @@ from numba import njit, prange
 
 from ..common.density import summation_density
 from ..common.pressure_gradient import pressure_acceleration
+from ..common.wall_contact import project_wall_contact
 from ..common.walls import extrapolate_wall_pressure
 
 
@@ -147,7 +154,8 @@ def relax_deficit(rho, rho0, fluid, tol, deficit, constraint):
 @njit(cache=True)
 def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt,
                     tol, min_iterations, max_iterations, one_sided, surface_mode,
-                    grad_mode, gx, gy, rate_limit, target, err, werr, pr2, acc, pressure):
+                    grad_mode, gx, gy, rate_limit, faces, contact, depth, target, err, werr, pr2, acc, pressure,
+                    contact_log):
     """Run the correction loop in place on ``pos``; accumulate ``pressure`` [Pa].
 
     ``nl`` is the neighbour list (``common.neighbours.NeighbourList``: its fluid rows
@@ -157,7 +165,13 @@ def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt
     ``grad_mode``: 0 = M4 kernel gradient, 1 = Thomas-Couchman; (gx, gy): the
     gravity of the step for the walls' hydrostatic term (0, 0 = plain kernel mean);
     ``rate_limit``: the target density of a fluid particle below rho0 is its density
-    at the end of the previous step (held in ``rho`` on entry), see the module notes.
+    at the end of the previous step (held in ``rho`` on entry), see the module notes;
+    ``faces``, ``contact`` [m] (0 = off), ``depth`` [m]: the wall-contact constraint
+    (``common.wall_contact``), projected before every evaluation of the densities, so the
+    loop ends with both constraints met; it counts as converged only when the largest
+    contact violation found is within ``tol``.  ``contact_log`` (4,) receives the step's
+    contact impulse sum m dr x, y [kg m-1] (divide by dt for momentum), the number of
+    projections and the largest violation.
     """
     start = nl.start
     index = nl.index
@@ -171,11 +185,20 @@ def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt
         target[i] = min(rho0[i], rho[i]) if rate_limit else rho0[i]
     it = 0
     emax = 0.0
+    contact_log[:] = 0.0
     while True:
+        cmax = 0.0
+        if contact > 0.0:
+            cmax, over, jx, jy, moved = project_wall_contact(pos, mass, kind, rho0, fluid, start, index, hk, faces,
+                                                             contact, depth, tol)
+            contact_log[0] += jx
+            contact_log[1] += jy
+            contact_log[2] += moved
+            contact_log[3] = max(contact_log[3], cmax)
         summation_density(pos, mass, fluid, start, index, hk, rho)
         mean_ratio = _interior_mean_ratio(rho, rho0, deficit, surf, fluid) if surface_mode == 1 else 1.0
         emax = _errors(rho, rho0, target, deficit, surf, surface_mode, mean_ratio, one_sided, fluid, err, pr2)
-        if (emax <= tol and it >= min_iterations) or it >= max_iterations:
+        if (emax <= tol and cmax <= tol and it >= min_iterations) or it >= max_iterations:
             break
         # walls: the kernel mean of the neighbouring fluid errors plus, when (gx, gy) != 0,
         # Adami et al. (2012)'s hydrostatic term g . (r_w - r_f) rho_f / (rho0_f c_eff^2),
@@ -189,5 +212,5 @@ def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt
         pressure_acceleration(pos, mass, pr2, fluid, start, index, hk, grad_mode, acc)
         _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid)
         it += 1
-    converged = emax <= tol
+    converged = emax <= tol and cmax <= tol
     return it, emax, converged

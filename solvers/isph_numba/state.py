@@ -60,7 +60,8 @@ class StepSettings(NamedTuple):
     grad_mode: int             # 0 M4, 1 Thomas-Couchman
     wall_gravity: bool         # Adami's hydrostatic term in the wall extrapolation
     rate_limit: bool
-    faces: np.ndarray          # (F, 6) wall faces for the safety net
+    faces: np.ndarray          # (F, 6) wall faces (wall contact and the safety net)
+    contact: float             # wall-contact distance [m] (0 = off; ``common.wall_contact``)
     clearance: float           # safety net distance [m] (0 = off)
     wall_depth: float          # how far behind a face the safety net looks [m]
 
@@ -74,8 +75,11 @@ class StepLog(NamedTuple):
     kinetic_energy: np.ndarray
     max_speed: np.ndarray
     guard_moves: np.ndarray
+    contact_moves: np.ndarray      # wall-contact projections in the step
+    contact_impulse_x: np.ndarray  # momentum the wall contact gave the fluid in the step [kg s-1] (per m of depth)
+    contact_impulse_y: np.ndarray
     phase_ns: np.ndarray       # (len(PHASES),) int64, summed over the run
 
 
 def step_log(n_steps: int) -> StepLog:
-    return StepLog(*(np.zeros(n_steps) for _ in range(7)), np.zeros(len(PHASES), np.int64))
+    return StepLog(*(np.zeros(n_steps) for _ in range(10)), np.zeros(len(PHASES), np.int64))

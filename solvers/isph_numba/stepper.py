@@ -18,7 +18,9 @@ One step of length dt (positions r, velocities v at t^(n-1)):
    ``time_integrator``, ``variants.py`` for the measured reasons);
 2. inertial move, eq. (5): r* = r + v dt;
 3. free-surface detection at r*, eq. (10);
-4. density homogenisation, eqs. (6)-(8) (``density_correction``);
+4. density homogenisation, eqs. (6)-(8) (``density_correction``), with the walls'
+   contact constraint (``common.wall_contact``) solved in the same loop;
+4b. the optional safety net (``walls.keep_off_wall_faces``; off by default);
 5. velocity from displacement, eq. (9): v = (r^n - r^(n-1)) / dt.
 
 The neighbour list (``common.neighbours.NeighbourList``) is built with a skin
@@ -140,6 +142,7 @@ def _step_loop(with_capillary: bool):
         pe = np.zeros(n)
         target = np.zeros(n)
         offset = np.zeros(n)
+        contact_log = np.zeros(4)
         phase = log.phase_ns
         dt = s.dt
         n_rebuilds = 0
@@ -195,8 +198,8 @@ def _step_loop(with_capillary: bool):
             gwy = gf * s.gy if s.wall_gravity else 0.0
             it, emax, ok = correct_density(pos, parts.mass, kind, parts.rho0, rho, parts.deficit, parts.surf, nl, s.hk,
                                            s.alpha, dt, s.tol, s.min_iterations, s.max_iterations, s.one_sided,
-                                           s.surface_mode, s.grad_mode, gwx, gwy, s.rate_limit, target, err, werr, pe,
-                                           acc, parts.pressure)
+                                           s.surface_mode, s.grad_mode, gwx, gwy, s.rate_limit, s.faces, s.contact,
+                                           s.wall_depth, target, err, werr, pe, acc, parts.pressure, contact_log)
             if s.use_deficit:
                 if s.surface_mode == 2:
                     # rho already holds summation + deficit at the final positions
@@ -220,6 +223,9 @@ def _step_loop(with_capillary: bool):
             log.kinetic_energy[k] = ke
             log.max_speed[k] = vmax
             log.guard_moves[k] = guarded
+            log.contact_moves[k] = contact_log[2]
+            log.contact_impulse_x[k] = contact_log[0] / dt
+            log.contact_impulse_y[k] = contact_log[1] / dt
             k += 1
             phase[PHASE_UPDATE] += now_ns() - t6
             if not finite:

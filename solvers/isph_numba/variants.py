@@ -22,6 +22,7 @@ VARIANTS = {
         "wall_pressure_gravity": False,
         "compression_rate_limit": False,
         "wall_clearance": 0.0,
+        "wall_contact": 0.0,
         # seed section 2.5: real time advanced by the Jameson-Baker four-stage scheme
         "time_integrator": "jameson-rk4",
     },
@@ -55,10 +56,21 @@ VARIANTS = {
         # thin films and splashes (under-dense: truncated kernels) resist compression
         # step by step instead of only once they reach rho0; stops films sinking into walls
         "compression_rate_limit": True,
-        # a safety net behind the kernel wall: a fluid particle that comes closer than
-        # 0.25 d to a wall face (it starts 0.5 d off) is put back there; its count is a
-        # diagnostic (wall_guard_moves) of how often the kernel wall alone let one through
-        "wall_clearance": 0.25,
+        # walls hold the fluid by their boundary condition: the wall-contact constraint
+        # (common/wall_contact.py), solved inside the correction, keeps every fluid particle's
+        # wall share of density at most what it is 0.4 d off the face.  Measured with the safety
+        # net off (sphbench run ... --set backend.isph-numba.wall_clearance=0): without the
+        # contact the kernel wall lets under-dense particles through (dam break a/dx = 20: 14
+        # behind the floor, 40: 65, slope 19.5 degrees: 495, sessile drop: 2); with it at 0.4 d,
+        # none, and the gated metrics within 1-2 % of the net's (dam break 20: front RMS 0.0814
+        # both).  At 0.5 d (a lattice's first row) it also acts on a resting tank's bottom row,
+        # whose particles sit down to 0.34 d under the kernel wall alone: the hydrostatic
+        # pressure error at 20 went 0.446 -> 0.606 %; at 0.4 d, 0.449 %.
+        "wall_contact": 0.4,
+        # the old safety net (a particle closer than 0.25 d to a face put back there after the
+        # correction, its impulse unrecorded) is off; it stays an option, counted in
+        # wall_guard_moves when on
+        "wall_clearance": 0.0,
         # the explicit terms by forward Euler (one neighbour pass) where dt is inside its
         # viscous limit and the case has no surface tension (the viscous number dt nu / h_k^2
         # of the cases is 0.002-0.04 against Euler's limit 0.125; hydrostatic at 40: pressure

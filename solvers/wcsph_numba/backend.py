@@ -34,19 +34,22 @@ Choices a case cannot see (documented for reviewers):
   lattice (0.992 at h = 2d: its normalisation is the continuum's).  Without that
   the pressure force is 0.8 % weak and a resting column's pressure grows 0.8 % too
   fast with depth (hydrostatic, a/dx = 10: +1.1 % of rho g H at the bottom).
-* **Wall safety net** (``wall_clearance``, 0.25 d by default, as ``isph-numba``):
-  a fluid particle closer than 0.25 d to a wall face is put back there
-  (``walls.keep_off_wall_faces``) and loses the velocity component back into the wall
-  (``walls.stop_velocity_into_walls``: with the velocity left alone, a particle held
-  off the floor kept "approaching" it, its continuity density grew without bound and
-  the dam break at a/dx = 40 blew up at 0.31 s); the count is the
-  ``wall_guard_moves`` diagnostic.  The Adami wall repels only through pressure, and
-  a thin film or a stretched layer at p <= 0 has none: without the net, on the dam
-  break at a/dx = 20, 130 fluid particles crept below the floor by t = 0.5 s (at
-  0.02-0.06 m/s, mostly in the layer left at the back wall); clipping the wall
-  pressure at 0 (Hughes & Graham 2010) changed nothing (134), and also dropping
-  the fluid's tension in fluid-wall pairs made it worse (130, and a 30 % density
-  error).
+* **Walls hold the fluid by a contact pressure** (``wall_contact``, 0.4 d, the same
+  constraint as ``isph-numba``'s, ``common/wall_contact.py``): where the wall's share of a
+  fluid particle's density exceeds its value 0.4 d off the face, the excess acts as a
+  pressure of the equation of state, c0^2 rho0 C, along the wall's density gradient.  The
+  Adami wall repels only through pressure, and a thin film or a stretched layer at p <= 0 has
+  none: without the contact, on the dam break at a/dx = 20, 131 fluid particles crept below
+  the floor by t = 0.5 s (at 0.02-0.06 m/s, mostly in the layer left at the back wall);
+  clipping the wall pressure at 0 (Hughes & Graham 2010) changed nothing (134), and also
+  dropping the fluid's tension in fluid-wall pairs made it worse (130, and a 30 % density
+  error).  With it: none (front RMS 0.0911 against 0.0918 with the old safety net); at 0.5 d
+  it also pushed a resting tank's bottom row (hydrostatic at 20: pressure error 0.38 ->
+  0.58 %; at 0.4 d 0.37 %).  Its force on the fluid is the ``wall_contact_force_*``
+  diagnostic.  The old **safety net** (``wall_clearance``, off by default: a particle closer
+  than that to a face put back there, ``walls.keep_off_wall_faces``, its velocity into the
+  wall removed, ``walls.stop_velocity_into_walls``) stays an option, counted in
+  ``wall_guard_moves``.
 * **Surface tension** is implemented but **not declared** by ``wcsph-numba``:
   it is not validated on the drop cases (a drop at rest has no gravity and no
   motion, so no speed scale for c0, and main's default capillary force for
@@ -117,7 +120,10 @@ class WCSPHNumba(Backend):
         "capillary_net_force": ("keep", "surface tension: 'keep' the fit's net force, or 'remove' it (free liquid "
                                 "bodies only: a closed surface has none)"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature (0 = raw fit)"),
-        "wall_clearance": (0.25, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
+        "wall_contact": (0.4, "wall contact pressure: the equation of state's pressure of the wall's share of a fluid "
+                         "particle's density beyond its value this many spacings off the wall face (0 = off; "
+                         "common/wall_contact.py)"),
+        "wall_clearance": (0.0, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
     }
 
@@ -137,6 +143,7 @@ class WCSPHNumba(Backend):
                                      f"got {opts['pressure_kernel_gradient']!r}")
         for key, lo, strict, optional in (("sound_speed_factor", 1.0, True, False), ("delta", 0.0, False, False),
                                           ("wall_clearance", 0.0, False, False), ("neighbour_skin", 0.0, True, False),
+                                          ("wall_contact", 0.0, False, False),
                                           ("curvature_fit_radius", 0.0, True, False),
                                           ("expected_max_speed", 0.0, True, True), ("sound_speed", 0.0, True, True)):
             v = opts[key]
@@ -261,6 +268,7 @@ class WCSPHNumba(Backend):
             c0=c0, nu_max=nu_max, viscous=viscous, diffusion=_DIFFUSION[opts["density_diffusion"]],
             delta=float(opts["delta"]), grad_mode=grad_mode, pressure_scale=pressure_scale, dt_capillary=dt_capillary,
             faces=np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6),
+            contact=float(opts["wall_contact"]) * d,
             clearance=float(opts["wall_clearance"]) * d, wall_depth=float(num.get("wall_layers", 4)) * d,
             bounds=np.array(scene.bounds, dtype=np.float64))
         nl = build_list(pos, kind, 2.0 * hk + skin)
@@ -333,6 +341,7 @@ class WCSPHNumba(Backend):
             "fluid_particle_steps_per_s": nfluid * k / wall_time if wall_time > 0 else float("nan"),
             "neighbour_rebuilds": rebuilds,
             "wall_guard_moves_total": int(log.guard_moves[:k].sum()),
+            "wall_contact_pushes_per_step_max": int(log.contact_pushes[:k].max()) if k else 0,
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
             "sound_speed_m_s": c0,
@@ -368,6 +377,9 @@ class WCSPHNumba(Backend):
                 "kinetic_energy": log.kinetic_energy[:k].copy(),
                 "max_speed": log.max_speed[:k].copy(),
                 "wall_guard_moves": log.guard_moves[:k].copy(),
+                "wall_contact_pushes": log.contact_pushes[:k].copy(),
+                "wall_contact_force_x": log.contact_force_x[:k].copy(),
+                "wall_contact_force_y": log.contact_force_y[:k].copy(),
             },
         )
 

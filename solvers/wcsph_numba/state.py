@@ -46,6 +46,7 @@ class StepSettings(NamedTuple):
     pressure_scale: float      # 1 / the kernel gradient's lattice moment (or 1)
     dt_capillary: float        # capillary time-step limit [s] (inf without surface tension)
     faces: np.ndarray
+    contact: float             # wall-contact distance [m] (0 = off; ``common.wall_contact``)
     clearance: float
     wall_depth: float
     bounds: np.ndarray
@@ -59,13 +60,16 @@ class StepLog(NamedTuple):
     max_speed: np.ndarray
     guard_moves: np.ndarray
     max_error: np.ndarray
+    contact_pushes: np.ndarray     # fluid particles the wall contact pushed (mid-step rates)
+    contact_force_x: np.ndarray    # the wall contact's force on the fluid [N m-1] (mid-step rates)
+    contact_force_y: np.ndarray
     phase_ns: np.ndarray       # (len(PHASES),) int64
 
 
 def step_log(capacity: int) -> StepLog:
     z = np.zeros(capacity)
     return StepLog(z.copy(), z.copy(), np.zeros(capacity, np.int8), z.copy(), z.copy(), z.copy(), z.copy(),
-                   np.zeros(len(PHASES), np.int64))
+                   z.copy(), z.copy(), z.copy(), np.zeros(len(PHASES), np.int64))
 
 
 def grown(log: StepLog) -> StepLog:

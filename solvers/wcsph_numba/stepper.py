@@ -46,6 +46,7 @@ from ..common.neighbours import refresh
 from ..common.pressure_gradient import pressure_over_density2
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, fluid_stats
 from ..common.surface_tension import capillary_acceleration
+from ..common.wall_contact import contact_acceleration
 from ..common.walls import extrapolate_wall_pressure, keep_off_wall_faces, stop_velocity_into_walls
 from .pair_rates import pair_rates
 from .state import PHASE_NEIGHBOURS, PHASE_RATES, PHASE_SURFACE, PHASE_UPDATE
@@ -75,13 +76,15 @@ def _rates(with_capillary: bool):
     dead branch, so a case without surface tension does not compile the capillary code)."""
 
     @njit(cache=True)
-    def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, phase):
+    def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, cstat, phase):
         """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of the fluid rows at the state
         (pos, vel, rho).
 
         Fills ``p`` (fluid: Tait; walls: extrapolated), the wall rows of ``rho`` (Tait
         density of the wall pressure) and ``pr2`` = p / rho^2.  With surface tension on, adds the
-        capillary force of ``common.surface_tension`` (``cap``) on the surface layer.
+        capillary force of ``common.surface_tension`` (``cap``) on the surface layer, and with
+        ``s.contact`` > 0 the walls' contact pressure (``common.wall_contact``), whose
+        (largest violation, particles pushed, force x, y [N m-1]) go into ``cstat``.
         Returns max |acc| over the fluid rows."""
         pos = parts.pos
         fluid = nl.fluid
@@ -98,6 +101,14 @@ def _rates(with_capillary: bool):
         pair_rates(pos, parts.vel, parts.mass, parts.kind, pr2, parts.rho, parts.mu, fluid, nl.start, nl.index,
                    s.hk, s.grad_mode, s.pressure_scale, s.viscous,
                    s.delta * s.hk * s.c0 if s.diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
+        if s.contact > 0.0:
+            cmax, pushed, fx, fy = contact_acceleration(pos, parts.mass, parts.kind, parts.rho0, fluid, nl.start,
+                                                        nl.index, s.hk, s.faces, s.contact, s.wall_depth,
+                                                        s.c0 * s.c0, acc)
+            cstat[0] = cmax
+            cstat[1] = pushed
+            cstat[2] = fx
+            cstat[3] = fy
         t1 = now_ns()
         phase[PHASE_RATES] += t1 - t0
         if with_capillary:
@@ -217,6 +228,7 @@ def _step_loop(with_capillary: bool):
         drho = np.zeros(n)
         ones = np.ones(n)
         pr2 = np.zeros(n)
+        cstat = np.zeros(4)
         phase = log.phase_ns
         n_rebuilds = 0
         status = STATUS_OK
@@ -225,9 +237,9 @@ def _step_loop(with_capillary: bool):
         while t < t_end and k < log.time.shape[0]:
             gf = gravity_factor(t, s.gravity_ramp)
             if with_capillary:
-                amax = rates_capillary(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+                amax = rates_capillary(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, cstat, phase)
             else:
-                amax = rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+                amax = rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, cstat, phase)
             t0 = now_ns()
             dt, code = stable_dt(s.hk, s.c0, vmax, s.nu_max, amax, s.dt_max, s.dt_capillary)
             remaining = t_end - t
@@ -251,9 +263,9 @@ def _step_loop(with_capillary: bool):
                 break
             gf = gravity_factor(t + 0.5 * dt, s.gravity_ramp)
             if with_capillary:
-                rates_capillary(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+                rates_capillary(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, cstat, phase)
             else:
-                rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, phase)
+                rates(parts, nl, s, cap, gf * s.gx, gf * s.gy, ones, pr2, grad, acc, drho, cstat, phase)
             t2 = now_ns()
             # corrector: the full step with the mid-step rates
             fluid = nl.fluid
@@ -279,6 +291,9 @@ def _step_loop(with_capillary: bool):
             log.kinetic_energy[k] = ke
             log.max_speed[k] = vmax
             log.guard_moves[k] = guarded
+            log.contact_pushes[k] = cstat[1]       # the corrector's (mid-step) rates
+            log.contact_force_x[k] = cstat[2]
+            log.contact_force_y[k] = cstat[3]
             log.max_error[k] = emax
             k += 1
             phase[PHASE_UPDATE] += now_ns() - t4

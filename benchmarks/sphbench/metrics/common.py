@@ -66,7 +66,25 @@ def speeds(ds: xr.Dataset) -> np.ndarray:
 
 def common_metrics(ds: xr.Dataset) -> dict[str, tuple[float, str, str]]:
     """Metrics of every case: how often a backend's wall safety net acted (NaN if the
-    backend reports no such diagnostic).  With a net on, ``wall_crossings`` is 0 by
-    construction; this count says how much work the net did."""
+    backend reports no such diagnostic; with a net on, ``wall_crossings`` is 0 by
+    construction, and this count says how much work the net did), and what the walls'
+    contact condition (``solvers/common/wall_contact.py``) did: the fluid particles it
+    acted on per step and the momentum it gave the fluid over the run (NaN where the
+    backend has no such diagnostic)."""
     moves = float(ds["wall_guard_moves"].sum()) if "wall_guard_moves" in ds else float("nan")
-    return {"wall_guard_moves": (moves, "1", "particle moves by the wall safety net over the run")}
+    out = {"wall_guard_moves": (moves, "1", "particle moves by the wall safety net over the run")}
+    if "wall_contact_impulse_x" in ds:            # a projection (isph-numba): momentum per step
+        count = ds["wall_contact_moves"].values
+        jx, jy = float(ds["wall_contact_impulse_x"].sum()), float(ds["wall_contact_impulse_y"].sum())
+    elif "wall_contact_force_x" in ds:            # a contact pressure (wcsph-numba): force x dt
+        count = ds["wall_contact_pushes"].values
+        dt = ds["dt"].values
+        jx = float(np.sum(ds["wall_contact_force_x"].values * dt))
+        jy = float(np.sum(ds["wall_contact_force_y"].values * dt))
+    else:
+        count, jx, jy = None, float("nan"), float("nan")
+    out["wall_contact_per_step"] = (float(np.mean(count)) if count is not None and len(count) else float("nan"), "1",
+                                    "fluid particles the wall contact acted on, mean per step")
+    out["wall_contact_momentum"] = (float(np.hypot(jx, jy)), "kg s-1",
+                                    "momentum per metre of depth the wall contact gave the fluid over the run")
+    return out

@@ -252,7 +252,11 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
     runs = tmp_path / "runs"
     shutil.copytree(local_bench["runs"], runs)
     baselines = tmp_path / "baselines.toml"
-    args = ["--cases", str(case_files[0]), "--backends", "isph-numba", "--runs-dir", str(runs), "--baselines", str(baselines)]
+    # the point is defined by this file (the same content as the one the bench ran)
+    case_file = tmp_path / "cases" / "tiny_tank.toml"
+    case_file.parent.mkdir()
+    case_file.write_text(case_files[0].read_text())
+    args = ["--cases", str(case_file), "--backends", "isph-numba", "--runs-dir", str(runs), "--baselines", str(baselines)]
     assert cli.main(["gate", *args]) == 0                     # no baselines yet: "new", not a failure
     assert "new" in capsys.readouterr().out
     # results made by an uncommitted tree are refused as baselines (as the tests' own results
@@ -280,12 +284,10 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
     capsys.readouterr()
     # the same point made worse where the point is defined (its case file: twice the time
     # step), as a change of the code or the case would: a newer result of the point
-    edited = tmp_path / "edited" / "tiny_tank.toml"
-    edited.parent.mkdir()
-    text = case_files[0].read_text()
+    text = case_file.read_text()
     assert 'dt = "0.125 * spacing / sqrt(g * H)"' in text
-    edited.write_text(text.replace('dt = "0.125 * spacing / sqrt(g * H)"', 'dt = "0.25 * spacing / sqrt(g * H)"'))
-    worse = load_case(str(edited)).runs({"resolution": 8})[0]
+    case_file.write_text(text.replace('dt = "0.125 * spacing / sqrt(g * H)"', 'dt = "0.25 * spacing / sqrt(g * H)"'))
+    worse = load_case(str(case_file)).runs({"resolution": 8})[0]
     assert run_one(worse, "isph-numba", out_dir=runs, progress=False).status == "ok"
     assert cli.main(["gate", *args]) == cli.EXIT_GATE
     captured = capsys.readouterr()
@@ -296,7 +298,10 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
                and "metric pressure_l2_of_time_mean" in line for line in failing), captured.err
     assert any(line.startswith("gate: REGRESSION") and "case tiny_tank" in line and "resolution=8" in line
                and "metric rms_speed_over_sqrt_gH" in line for line in failing), captured.err
-    assert not any("resolution=6" in line for line in failing)   # the other point did not move
+    # the other point's result was made from the file's old content: it no longer stands for the
+    # point (the case file is the point's definition, by sha256), so it is missing, not passed
+    assert [line for line in failing if "resolution=6" in line] == [
+        line for line in failing if line.startswith("gate: MISSING") and "resolution=6" in line] != []
     assert re.search(r"tiny_tank\s+isph-numba\s+resolution=8\s+rms_speed_over_sqrt_gH\s+\S+\s+\S+\s+\+\d+\.\d %"
                      r"\s+REGRESSION", captured.out), captured.out
 
@@ -321,11 +326,42 @@ def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
     literal.write_text(case_files[0].read_text() + '\n[backend.isph-numba]\nvariant = "literal"\n')
     run = load_case(str(literal)).runs({"resolution": 8})[0]
     assert run_one(run, "isph-numba", out_dir=tmp_path / "runs", progress=False).status == "blew-up"
-    code = cli.main(["gate", "--quick", "--cases", str(case_files[0]), "--backends", "isph-numba",
+    code = cli.main(["gate", "--quick", "--cases", str(literal), "--backends", "isph-numba",
                      "--runs-dir", str(tmp_path / "runs"),
                      "--baselines", str(tmp_path / "b.toml")])
     assert code == cli.EXIT_GATE
     assert "RUN BLEW-UP" in capsys.readouterr().out
+
+
+def test_an_edited_copy_of_a_case_file_does_not_stand_for_its_point(local_bench, case_files, tmp_path, capsys):
+    """A copy of the case file elsewhere, doctored (a run half as long) but with the same
+    [case] name, writes into the point's folder; it is newer than the point's result, yet the
+    gate and --bless keep to results made from the case file itself (by sha256)."""
+    runs = tmp_path / "runs"
+    shutil.copytree(local_bench["runs"], runs)
+    baselines = tmp_path / "baselines.toml"
+    args = ["--cases", str(case_files[0]), "--backends", "isph-numba", "--runs-dir", str(runs),
+            "--baselines", str(baselines)]
+    assert cli.main(["gate", "--bless", "--allow-dirty", *args]) == 0
+    blessed = gates.load_baselines(baselines)[1][("tiny_tank", "tiny_tank[resolution=8]", "isph-numba")]
+    doctored = tmp_path / "elsewhere" / "tiny_tank.toml"
+    doctored.parent.mkdir()
+    text = case_files[0].read_text()
+    assert "end = 0.3\n" in text
+    doctored.write_text(text.replace("end = 0.3\n", "end = 0.14\n").replace("window = [0.15, 0.3]", "window = [0.1, 0.14]"))
+    short = load_case(str(doctored)).runs({"resolution": 8})[0]
+    res = run_one(short, "isph-numba", out_dir=runs, progress=False)
+    assert res.status == "ok", res.message
+    assert res.path.parent == runs / "tiny_tank" / "isph-numba"
+    capsys.readouterr()
+    assert cli.main(["gate", "--bless", "--allow-dirty", *args]) == 0
+    again = gates.load_baselines(baselines)[1][("tiny_tank", "tiny_tank[resolution=8]", "isph-numba")]
+    assert again["result"] == blessed["result"] and again["metrics"] == blessed["metrics"]
+    assert res.path.name not in capsys.readouterr().out
+    # and the degraded input is caught: with the doctored file as the point, its result is taken
+    assert cli.main(["gate", "--bless", "--allow-dirty", *args[:1], str(doctored), *args[2:]]) == 0
+    taken = gates.load_baselines(baselines)[1][("tiny_tank", "tiny_tank[resolution=8]", "isph-numba")]
+    assert taken["result"].endswith(res.path.name)
 
 
 def test_a_malformed_baselines_file_is_an_input_error(case_files, tmp_path, capsys):

@@ -4,8 +4,11 @@ A result file is ``RUNS_DIR/CASE/BACKEND/RUN-KEY.nc`` (:mod:`sphbench.runner`);
 the key changes with the code revision, so the same matrix point has one file
 per revision (and per override or option set).  "The latest result" of a
 point is the newest file (by its ``created_utc``, then its modification time) whose ``run_id`` and
-``backend`` attributes are the point's and that was made with no case override (a run with
-``--set`` is an experiment, not the point), whatever revision made it.
+``backend`` attributes are the point's, that was made with no case override (a run with
+``--set`` is an experiment, not the point) and, where the caller gives it, from the case file
+the point is defined by, by content (its sha256: an edited copy of a case file elsewhere with
+the same ``[case] name`` writes into the same folder, and must not stand for the point),
+whatever revision made it.
 """
 from __future__ import annotations
 
@@ -25,6 +28,7 @@ class ResultFile:
     backend: str
     options: str                 # the backend options (JSON) the run used
     overrides: str               # the case overrides (--set, JSON) it was made with
+    case_sha256: str             # sha256 of the case file it was made from
     created_utc: str
     status: str
     revision: str
@@ -45,7 +49,7 @@ def index(runs_dir: Path, case: str) -> list[ResultFile]:
                 a = ds.attrs
                 out.append(ResultFile(path, str(a["case"]), str(a["run_id"]), str(a["backend"]),
                                       str(a.get("backend_options", "")), str(a.get("case_overrides", "")),
-                                      str(a.get("created_utc", "")),
+                                      str(a.get("case_sha256", "")), str(a.get("created_utc", "")),
                                       str(a.get("status", "")), str(a.get("git_revision", "")),
                                       {m: float(ds[m]) for m in metric_names(ds)}))
         except (OSError, KeyError, ValueError):   # not a result file (or a foreign one): skip it
@@ -59,14 +63,17 @@ def made_as_the_case_says(r: ResultFile) -> bool:
     return r.overrides in ("", "[]")
 
 
-def latest(runs_dir: Path, case: str, by_options: bool = False) -> dict[tuple, ResultFile]:
+def latest(runs_dir: Path, case: str, by_options: bool = False,
+           case_sha256: str | None = None) -> dict[tuple, ResultFile]:
     """(run_id, backend) -> the newest result file made as the case says (no override;
-    whatever revision made it); with ``by_options`` every result counts and the
-    key also holds the backend options and the case overrides, so runs made otherwise are
-    kept apart."""
+    whatever revision made it; with ``case_sha256``, only from a case file of that content);
+    with ``by_options`` every result counts and the key also holds the backend options and
+    the case overrides, so runs made otherwise are kept apart."""
     newest: dict[tuple, ResultFile] = {}
     for r in index(runs_dir, case):
         if not by_options and not made_as_the_case_says(r):
+            continue
+        if case_sha256 is not None and r.case_sha256 != case_sha256:
             continue
         key = (r.run_id, r.backend, r.options, r.overrides) if by_options else (r.run_id, r.backend)
         if key not in newest or r.age_key > newest[key].age_key:

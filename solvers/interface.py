@@ -73,6 +73,7 @@ STEP_DIAGNOSTICS = {
     "wall_contact_moves": ("1", "wall-contact projections of fluid particles in the step (all correction passes)"),
     "wall_contact_impulse_x": ("kg s-1", "x-momentum per metre of depth the wall contact gave the fluid in the step"),
     "wall_contact_impulse_y": ("kg s-1", "y-momentum per metre of depth the wall contact gave the fluid in the step"),
+    "particle_shift_max": ("m", "the largest particle shift of the step (particle shifting; 0 when off)"),
     "wall_contact_pushes": ("1", "fluid particles the wall contact pressure pushed (the step's mid-step rates)"),
     "wall_contact_force_x": ("N m-1", "x-force per metre of depth of the wall contact pressure on the fluid"),
     "wall_contact_force_y": ("N m-1", "y-force per metre of depth of the wall contact pressure on the fluid"),

@@ -10,8 +10,18 @@ Wall particles are at rest and carry the viscosity of the fluid they touch,
 which gives a no-slip wall.
 
 Artificial viscosity (Monaghan 1992), a numerical device for damping particle
-noise (its strength is the backend's option; ``isph-numba``'s default variant
-turns it on, and reports the viscosity it amounts to):
+noise.  Its strength alpha is the backend's option; ``isph-numba``'s default variant
+has it ON (alpha = 0.02, with c = alpha_c h_k / (sqrt 2 dt), the sound speed of one
+correction pass a step), which is a kinematic viscosity alpha c h_k / 8 (for compressing
+pairs only), recorded in every result (``info_artificial_viscosity_m2_s`` and
+``info_artificial_to_physical_viscosity``): 1.1e-4 m2/s on the dam break at a/dx = 40,
+123 times water's (the collapse then runs at a Reynolds number of ~560 instead of 6e4;
+247 times at 20), 41-82 times water's on the hydrostatic tank, 5 % of the oil's on the
+slope, 6-9 % on the sessile drop.  It is not small where the fluid is water: with
+alpha = 0 the dam-break front leads Martin & Moyce by more (RMS 9.9 % against 8.1 % at
+a/dx = 20, 11.9 % against 7.4 % at 40) and the resting tank's spurious currents are 3.5
+times larger (RMS 0.0088 against 0.0025 sqrt(gH) at 20), while the pressure is unchanged.
+``wcsph-numba`` has none (it records 0).
 
     a_a += - sum_b m_b Pi_ab grad_a W_ab,
     Pi_ab = - alpha c mu_ab / rho_ab,  mu_ab = h_k v_ab.r_ab / (|r_ab|^2 + eta^2)  if v_ab.r_ab < 0, else 0

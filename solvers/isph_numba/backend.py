@@ -64,6 +64,8 @@ class ISPHNumba(Backend):
         "wall_contact": (None, "wall contact constraint: the wall's share of a fluid particle's density may not exceed "
                          "its value this many spacings off the wall face (0 = off; common/wall_contact.py)"),
         "wall_clearance": (None, "safety net: fluid kept this many spacings off wall faces (0 = off)"),
+        "particle_shifting": (0.0, "particle shifting (Lind et al. 2012, Skillen et al. 2013): coefficient A of "
+                              "D = A h_k |v| dt, applied after the velocity is taken (0 = off; common/particle_shifting.py)"),
         "compression_rate_limit": (None, "under-dense particles may not be compressed beyond the tolerance per step (true/false)"),
         "correction_alpha": (1.0, "fictitious step dt* = alpha h_k / c (stable up to ~1.5 with support 2h)"),
         "max_correction_iterations": (500, "iteration cap; reaching it stops the run with a diagnostic"),
@@ -129,7 +131,7 @@ class ISPHNumba(Backend):
         for key, lo, strict in (("artificial_viscosity", 0.0, False), ("correction_alpha", 0.0, True),
                                 ("thermal_dt_factor", 0.0, True),
                                 ("neighbour_skin", 0.0, True), ("wall_clearance", 0.0, False),
-                                ("wall_contact", 0.0, False),
+                                ("wall_contact", 0.0, False), ("particle_shifting", 0.0, False),
                                 ("curvature_fit_radius", 0.0, True)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > lo if strict else v >= lo):
@@ -201,7 +203,7 @@ class ISPHNumba(Backend):
             grad_mode=_GRAD_MODES[opts["pressure_kernel_gradient"]],
             wall_gravity=bool(opts["wall_pressure_gravity"]), rate_limit=bool(opts["compression_rate_limit"]),
             faces=np.array([[*w.start, *w.end, *w.normal] for w in scene.walls], dtype=np.float64).reshape(-1, 6),
-            contact=float(opts["wall_contact"]) * d,
+            contact=float(opts["wall_contact"]) * d, shifting=float(opts["particle_shifting"]),
             clearance=float(opts["wall_clearance"]) * d, wall_depth=float(num.get("wall_layers", 4)) * d)
         cap = self._capillary(scene, opts, mat, n, thr, d)
         heat_model = thermal.Thermal(scene, order, pos, kind, parts.mass, rho, hk, opts) if heat else None
@@ -376,6 +378,7 @@ class ISPHNumba(Backend):
                 "wall_contact_moves": log.contact_moves[:k].copy(),
                 "wall_contact_impulse_x": log.contact_impulse_x[:k].copy(),
                 "wall_contact_impulse_y": log.contact_impulse_y[:k].copy(),
+                "particle_shift_max": log.shift_max[:k].copy(),
             },
         )
 

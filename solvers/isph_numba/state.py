@@ -62,6 +62,7 @@ class StepSettings(NamedTuple):
     rate_limit: bool
     faces: np.ndarray          # (F, 6) wall faces (wall contact and the safety net)
     contact: float             # wall-contact distance [m] (0 = off; ``common.wall_contact``)
+    shifting: float            # particle-shifting coefficient A (0 = off; ``common.particle_shifting``)
     clearance: float           # safety net distance [m] (0 = off)
     wall_depth: float          # how far behind a face the safety net looks [m]
 
@@ -78,8 +79,9 @@ class StepLog(NamedTuple):
     contact_moves: np.ndarray      # wall-contact projections in the step
     contact_impulse_x: np.ndarray  # momentum the wall contact gave the fluid in the step [kg s-1] (per m of depth)
     contact_impulse_y: np.ndarray
+    shift_max: np.ndarray          # the largest particle shift of the step [m]
     phase_ns: np.ndarray       # (len(PHASES),) int64, summed over the run
 
 
 def step_log(n_steps: int) -> StepLog:
-    return StepLog(*(np.zeros(n_steps) for _ in range(10)), np.zeros(len(PHASES), np.int64))
+    return StepLog(*(np.zeros(n_steps) for _ in range(11)), np.zeros(len(PHASES), np.int64))

@@ -21,7 +21,8 @@ One step of length dt (positions r, velocities v at t^(n-1)):
 4. density homogenisation, eqs. (6)-(8) (``density_correction``), with the walls'
    contact constraint (``common.wall_contact``) solved in the same loop;
 4b. the optional safety net (``walls.keep_off_wall_faces``; off by default);
-5. velocity from displacement, eq. (9): v = (r^n - r^(n-1)) / dt.
+5. velocity from displacement, eq. (9): v = (r^n - r^(n-1)) / dt;
+6. optional particle shifting (``common.particle_shifting``), after the velocity is taken.
 
 The neighbour list (``common.neighbours.NeighbourList``) is built with a skin
 and rebuilt only when some particle has moved more than half the skin since
@@ -43,6 +44,7 @@ from ..common.density import summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.gravity import gravity_factor
 from ..common.neighbours import refresh
+from ..common.particle_shifting import shift_particles
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK
 from ..common.viscosity import viscous_acceleration
 from ..common.surface_tension import capillary_acceleration
@@ -143,6 +145,7 @@ def _step_loop(with_capillary: bool):
         target = np.zeros(n)
         offset = np.zeros(n)
         contact_log = np.zeros(4)
+        shifted = np.zeros(n)
         phase = log.phase_ns
         dt = s.dt
         n_rebuilds = 0
@@ -188,7 +191,7 @@ def _step_loop(with_capillary: bool):
             fluid = nl.fluid
             # 3. free surface (only when the correction uses the flags; otherwise the
             #    flags are computed for the output frames alone)
-            if s.surface_mode != 2:
+            if s.surface_mode != 2 or s.shifting > 0.0:
                 centroid_offset(pos, fluid, nl.start, nl.index, s.hk, offset)
                 flag_surface(offset, kind, s.surface_threshold, parts.surf)
             t5 = now_ns()
@@ -215,6 +218,11 @@ def _step_loop(with_capillary: bool):
                 guarded = keep_off_wall_faces(pos, fluid, s.faces, s.clearance, s.wall_depth)
             # 5. velocity from displacement
             ke, vmax, finite, inside = _finish_step(pos, pos_old, vel, parts.mass, dt, s.bounds, fluid)
+            # 6. optional particle shifting, after the velocity is taken: no momentum, no viscosity
+            shift = 0.0
+            if s.shifting > 0.0:
+                shift = shift_particles(pos, vel, parts.mass, rho, parts.surf, fluid, nl.start, nl.index, s.hk,
+                                        s.shifting, dt, shifted)
             t = (k + 1) * dt
             log.time[k] = t
             log.dt[k] = dt
@@ -226,6 +234,7 @@ def _step_loop(with_capillary: bool):
             log.contact_moves[k] = contact_log[2]
             log.contact_impulse_x[k] = contact_log[0] / dt
             log.contact_impulse_y[k] = contact_log[1] / dt
+            log.shift_max[k] = shift
             k += 1
             phase[PHASE_UPDATE] += now_ns() - t6
             if not finite:

@@ -345,6 +345,10 @@ class WCSPHNumba(Backend):
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,
             "sound_speed_m_s": c0,
+            # no artificial viscosity in this backend (delta-SPH diffuses density, not momentum):
+            # recorded so that every result states the numerical viscosity it carries
+            "artificial_viscosity_m2_s": 0.0,
+            "artificial_to_physical_viscosity": 0.0,
             "pressure_force_scale": pressure_scale,
             "speed_scale_m_s": opts["speed_scale_m_s"],
             "max_mach_number": float(log.max_speed[:k].max()) / c0 if k else 0.0,

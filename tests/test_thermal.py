@@ -214,7 +214,7 @@ def test_stefan_front_within_its_gate_at_coarse_resolution(stefan):
 
 def test_stefan_energy_imbalance_under_its_gate(stefan):
     ds = stefan.dataset
-    assert stefan.metrics["energy_imbalance_max"] < 0.01
+    assert stefan.metrics["energy_imbalance_max"] < 1e-6         # the gate: conservation to rounding
     for name in ("energy_imbalance", "thermal_energy", "wall_heat_fixed"):
         assert name in ds and ds[name].attrs["units"]
     # nothing crosses the insulated walls (their mirror pairs cancel)

@@ -218,9 +218,19 @@ def test_cli_validate_catches_geometry_errors(tmp_path, capsys):
     """A fluid block overlapping the tank walls is found by ``validate`` (it builds the scenes)."""
     path = write(tmp_path, edit(('origin = [0.0, 0.0]\nsize = ["W", "H"]', 'origin = [-0.004, 0.0]\nsize = ["W", "H"]')))
     assert cli.main(["validate", str(path)]) == cli.EXIT_INPUT
-    # resolution 40: d = 1 mm, the block shifted 4 d into the 4-layer left wall, 40 rows
-    assert capsys.readouterr().err == (f"sphbench: error: {path}: [geometry]: 160 fluid particles overlap wall "
-                                       "particles; fluid blocks must lie inside the tank/walls\n")
+    # the block shifted 4 mm into the left wall: not inside the tank
+    assert capsys.readouterr().err == (f"sphbench: error: {path}: [[geometry.fluid]] #1 ('water'): the block "
+                                       "x in [-0.004, 0.076] m, y in [0, 0.04] m is not inside any tank (tank: x in "
+                                       "[0, 0.08] m, y >= 0 m); a fluid block must lie inside a tank\n")
+
+
+def test_cli_validate_catches_a_wall_block_in_the_fluid(tmp_path, capsys):
+    path = write(tmp_path, edit(("[physics]", '[[geometry.wall]]\nname = "post"\norigin = [0.03, 0.0]\n'
+                                              'size = [0.01, 0.01]\n\n[physics]')))
+    assert cli.main(["validate", str(path)]) == cli.EXIT_INPUT
+    err = capsys.readouterr().err
+    assert err.startswith(f"sphbench: error: {path}: [geometry]: ") and err.endswith(
+        " fluid particles overlap wall particles; fluid blocks must lie inside the tank/walls\n"), err
 
 
 def test_cli_validate_good_file(capsys):

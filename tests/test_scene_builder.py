@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from sphbench import cli
 from sphbench.cases import CASES_DIR, CaseError, load_case
 from sphbench.scene_builder import build_scene
 from sphbench.solvers.common.kernels import w_m4
@@ -153,9 +154,22 @@ def test_fluid_block_overlapping_the_tank_wall_is_refused(tmp_path):
     (run,) = load_case(str(path)).runs({"resolution": N})
     with pytest.raises(CaseError) as exc:
         build_scene(run)
-    # shifted 2 d left: the first 2 columns (x = -1.5 d, -0.5 d) sit on left-wall particles; 20 rows
-    assert str(exc.value) == (f"{path}: [geometry]: 40 fluid particles overlap wall particles; "
-                              "fluid blocks must lie inside the tank/walls")
+    # shifted 2 d left: its first 2 columns (x = -1.5 d, -0.5 d) would sit on left-wall particles
+    assert str(exc.value).startswith(f"{path}: [[geometry.fluid]] #1 ('water'): the block x in [-0.004, 0.076] m, "
+                                     "y in [0, 0.04] m is not inside any tank (tank: x in [0, 0.08] m, y >= 0 m)"), exc.value
+
+
+@pytest.mark.parametrize("origin", ['["-3 * W", 0.0]', '["3 * W", 0.0]', '[0.0, "-2 * H"]'])
+def test_fluid_block_outside_the_tank_is_refused_before_anything_runs(tmp_path, capsys, origin):
+    """A block beside the tank or under its floor would fall freely and report metrics."""
+    text = HYDROSTATIC.read_text()
+    old = 'origin = [0.0, 0.0]\nsize = ["W", "H"]'
+    path = tmp_path / "outside.toml"
+    path.write_text(text.replace(old, f'origin = {origin}\nsize = ["W", "H"]'))
+    assert cli.main(["validate", str(path)]) == cli.EXIT_INPUT
+    err = capsys.readouterr().err
+    assert err.startswith(f"sphbench: error: {path}: [[geometry.fluid]] #1") and "is not inside any tank" in err
+    assert err.count("\n") == 1
 
 
 def test_wall_block_inside_the_fluid_is_refused(tmp_path):

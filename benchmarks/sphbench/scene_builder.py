@@ -145,6 +145,27 @@ def check_size(run: RunSpec, d: float, layers: int) -> None:
                         f"at most {MAX_STEPS:.0e} (a shorter end or a longer dt)")
 
 
+def _check_fluid_in_tanks(file: str, geo: dict) -> None:
+    """Where the case has tanks, every fluid block lies inside one of them (between its side
+    walls, above its floor; a tank is open at the top): a block outside every tank would run
+    and report metrics of a fluid falling freely."""
+    tanks = geo.get("tank", [])
+    if not tanks:
+        return
+    for i, block in enumerate(geo["fluid"]):
+        (bx, by), (bw, bh) = block["origin"], block["size"]
+        tol = 1e-9 * max(abs(bx) + abs(bw), abs(by) + abs(bh), 1e-12)
+        inside = any(t["origin"][0] - tol <= bx and bx + bw <= t["origin"][0] + t["size"][0] + tol
+                     and t["origin"][1] - tol <= by for t in tanks)
+        if not inside:
+            name = f" ({block['name']!r})" if block.get("name") else ""
+            where = "; ".join(f"{t.get('name') or 'tank'}: x in [{t['origin'][0]:g}, {t['origin'][0] + t['size'][0]:g}] m, "
+                              f"y >= {t['origin'][1]:g} m" for t in tanks)
+            raise CaseError(f"{file}: [[geometry.fluid]] #{i + 1}{name}: the block x in [{bx:g}, {bx + bw:g}] m, "
+                            f"y in [{by:g}, {by + bh:g}] m is not inside any tank ({where}); a fluid block must "
+                            "lie inside a tank")
+
+
 def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     file = str(run.case.path)
     num = run.numerics
@@ -154,6 +175,8 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
     geo = run.geometry
     layers = math.ceil(support / d - 1e-9) if geo["wall_layers"] == "auto" else int(geo["wall_layers"])
     check_size(run, d, layers)
+
+    _check_fluid_in_tanks(file, geo)
 
     mats = []
     positions, kinds, mat_index, temps, fixed = [], [], [], [], []

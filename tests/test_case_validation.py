@@ -13,6 +13,7 @@ import pytest
 
 from sphbench import cli
 from sphbench.cases import CASES_DIR, CaseError, load_case
+from sphbench.metrics import declared_names
 from sphbench.expressions import ExpressionError, evaluate
 from sphbench.materials import load_library
 from sphbench.metrics import REFERENCES
@@ -168,6 +169,10 @@ BAD_FILES = [
      + ", ".join(sorted(REFERENCES))),
     ("unknown metrics parameter", edit(("window = [1.0, 2.0]", "windw = [1.0, 2.0]")),
      "[metrics] key 'windw': unknown key for reference 'hydrostatic' (did you mean 'window'?); allowed: window"),
+    ("gate on a metric the reference does not compute",
+     edit(('[[gates]]\nmetric = "pressure_l2_of_time_mean"', '[[gates]]\nmetric = "pressure_l2_of_time_men"')),
+     "[[gates]] #1 metric: no metric 'pressure_l2_of_time_men' for reference 'hydrostatic' (did you mean "
+     "'pressure_l2_of_time_mean'?); allowed: " + ", ".join(sorted(declared_names("hydrostatic")))),
     ("backend options not a table", edit(('[backend.isph-numba]\nvariant = "default"', '[backend]\nvariant = "default"')),
      "[backend]: must hold one table per backend, e.g. [backend.isph-numba]"),
 ]

@@ -141,3 +141,18 @@ def test_the_result_path_is_proved_to_stay_in_the_runs_folder(tmp_path):
     run.case.raw["case"]["name"] = "../../escaped"          # past validation, as a bug would
     with pytest.raises(runner.OutputError, match="would leave the runs folder"):
         runner.result_path(run, "isph-numba", "k", tmp_path)
+
+
+def test_a_metrics_module_out_of_step_with_its_names_is_reported_and_the_run_kept(tmp_path, monkeypatch):
+    """A metric module that returns a name it does not declare (so a gate on it could not be
+    checked when the case is read) fails the run's metrics with the names, and keeps the run."""
+    from sphbench.metrics import hydrostatic
+    monkeypatch.setattr(hydrostatic, "NAMES", hydrostatic.NAMES - {"surface_drift_over_H"})
+    case_file = tmp_path / "tiny_tank.toml"
+    case_file.write_text(TINY)
+    run = load_case(str(case_file)).runs({"resolution": 6})[0]
+    res = runner.run_one(run, "isph-numba", out_dir=tmp_path / "runs", progress=False)
+    assert res.status == "metrics-failed"
+    assert res.message.endswith("does not declare in NAMES: surface_drift_over_H")
+    with xr.open_dataset(res.path) as ds:
+        assert ds.attrs["status"] == "metrics-failed" and ds.sizes["time"] > 1

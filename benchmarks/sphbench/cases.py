@@ -252,8 +252,20 @@ def validate(raw: dict, file: str) -> None:
                 t0, t1 = (c.real(where, x) for x in v)
                 if not (math.isfinite(t0) and math.isfinite(t1) and 0.0 <= t0 < t1):
                     c.fail(where, f"must be [t0, t1] with 0 <= t0 < t1, got {_short(v)}")
-    elif raw.get("metrics"):
-        c.fail("[metrics]", "needs [case] reference (the metric module that reads it)")
+        names = metric_modules.declared_names(reference)
+        for i, gate in enumerate(raw.get("gates", [])):
+            if gate.get("metric") not in names:
+                c.fail(f"[[gates]] #{i + 1} metric", f"no metric {_short(gate.get('metric'))} for reference "
+                       f"'{reference}'{_suggest(str(gate.get('metric')), sorted(names))}; allowed: {', '.join(sorted(names))}")
+        primary = raw.get("benchmark", {}).get("primary_metric")
+        if primary is not None and primary not in names:
+            c.fail("[benchmark] primary_metric", f"no metric {_short(primary)} for reference '{reference}'"
+                   f"{_suggest(str(primary), sorted(names))}; allowed: {', '.join(sorted(names))}")
+    else:
+        if raw.get("metrics"):
+            c.fail("[metrics]", "needs [case] reference (the metric module that reads it)")
+        if raw.get("gates"):
+            c.fail("[[gates]]", "need [case] reference: without a metric module the case has no metrics to gate")
 
 
 def _validate_thermal(c: _Checker, raw: dict, geo: dict) -> None:

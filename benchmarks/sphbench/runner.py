@@ -243,8 +243,15 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
             ds.attrs.update(status=status, status_message=message)
         else:
             found.update(common_metrics(ds))
-            add_metrics(ds, found)
-            metrics = {k: v[0] for k, v in found.items()}
+            undeclared = sorted(set(found) - metric_modules.declared_names(run.case.reference))
+            if undeclared:                   # a module out of step with its NAMES: say so, keep the run
+                status = "metrics-failed"
+                message = (f"metrics module for '{run.case.reference}' returned metric(s) it does not declare "
+                           f"in NAMES: {', '.join(undeclared)}")
+                ds.attrs.update(status=status, status_message=message)
+            else:
+                add_metrics(ds, found)
+                metrics = {k: v[0] for k, v in found.items()}
     gates = evaluate_gates(run.case, metrics) if status == "ok" else []
     ds.attrs["gates"] = json.dumps(gates)
     write_atomic(ds, path)

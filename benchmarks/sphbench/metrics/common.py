@@ -64,6 +64,10 @@ def speeds(ds: xr.Dataset) -> np.ndarray:
     return np.hypot(f["u"].values, f["v"].values)
 
 
+#: the names :func:`common_metrics` adds to every case's metrics
+NAMES = frozenset({"wall_guard_moves", "wall_contact_per_step", "wall_contact_momentum"})
+
+
 def common_metrics(ds: xr.Dataset) -> dict[str, tuple[float, str, str]]:
     """Metrics of every case: how often a backend's wall safety net acted (NaN if the
     backend reports no such diagnostic; with a net on, ``wall_crossings`` is 0 by

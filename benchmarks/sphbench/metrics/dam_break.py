@@ -38,6 +38,18 @@ PARAMETERS = {
 }
 PARAMETER_CHOICES = {"dataset": ("figure3", "stations")}   # checked when the case is read
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "front_max_rel_dev",
+    "front_max_rel_dev_shifted",
+    "front_mean_rel_dev",
+    "front_points_compared",
+    "front_rms_rel_dev",
+    "front_rms_rel_dev_shifted",
+    "wall_crossings",
+})
+
+
 
 def front_history(ds: xr.Dataset, run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, x_front, h_back_wall) in metres and seconds, from the frames."""

@@ -42,6 +42,27 @@ PARAMETERS = {
 }
 PARAMETER_CHOICES = {"kind": ("rest", "oscillation")}     # checked when the case is read
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "centre_drift_over_R0",
+    "damping_rate_per_s",
+    "damping_rate_ref_per_s",
+    "drop_radius_m",
+    "initial_deformation",
+    "oscillation_half_periods",
+    "period_ref_s",
+    "period_rel_error",
+    "period_s",
+    "pressure_jump_pa",
+    "pressure_jump_rel_error",
+    "spurious_capillary_number",
+    "spurious_capillary_number_rms",
+    "spurious_speed_max",
+    "spurious_speed_rms",
+    "wall_crossings",
+})
+
+
 
 def _material(ds):
     return json.loads(ds.attrs["materials"])[0]

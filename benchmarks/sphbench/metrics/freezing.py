@@ -28,6 +28,14 @@ from .common import fluid
 
 PARAMETERS: dict[str, str] = {}
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "energy_imbalance_max",
+    "frozen_fraction_final",
+    "frozen_fraction_max_drop",
+})
+
+
 
 def frozen_fraction(ds) -> np.ndarray:
     """Frozen mass fraction of the fluid, one value per frame."""

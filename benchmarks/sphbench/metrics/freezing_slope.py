@@ -16,6 +16,8 @@ import numpy as np
 from . import freezing, slope
 
 PARAMETERS = dict(slope.PARAMETERS)
+#: the metrics ``compute`` returns (the runner refuses others)
+NAMES = slope.NAMES | freezing.NAMES | {"frozen_fraction_of_wetted_plate", "frozen_layer_mean_thickness_m"}
 
 
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:

@@ -32,6 +32,19 @@ from .common import fluid, speeds, wall_crossings, window
 
 PARAMETERS = {"window": "[t0, t1] in s, the time window of the statistics (default: the last second)"}
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "kinetic_energy_final",
+    "max_speed_over_sqrt_gH",
+    "pressure_l2_mean_over_frames",
+    "pressure_l2_of_time_mean",
+    "pressure_linf_of_time_mean",
+    "rms_speed_over_sqrt_gH",
+    "surface_drift_over_H",
+    "wall_crossings",
+})
+
+
 
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     block = run.geometry["fluid"][0]

@@ -32,6 +32,19 @@ PARAMETERS = {
     "window": "[t0, t1] in s: the frames of the statistics (default: the second half of the run)",
 }
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "cap_radius_final_m",
+    "contact_angle_deg",
+    "contact_angle_drift_deg",
+    "contact_angle_error_deg",
+    "pressure_jump_rel_error",
+    "spurious_capillary_number",
+    "spurious_speed_max",
+    "wall_crossings",
+})
+
+
 
 def cap(x: np.ndarray, y: np.ndarray, d: float) -> tuple[float, float, float]:
     """(half-width a, height h, x of the axis) of one frame's drop."""

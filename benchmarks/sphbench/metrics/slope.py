@@ -46,6 +46,22 @@ PARAMETERS = {
     "fit_window": "[t0, t1] in s: the late-time window of the growth-exponent fit (default [1.0, 2.5])",
 }
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "bond_final",
+    "front_L_final_m",
+    "front_growth_exponent",
+    "front_speed_ratio_late_to_early",
+    "huppert_rel_dev_final",
+    "huppert_rms_rel_dev",
+    "reynolds_final",
+    "slope_ratio_final",
+    "thickness_over_capillary_length",
+    "thickness_over_spacing",
+    "wall_crossings",
+})
+
+
 
 def _value(v, run):
     return float(evaluate(v, run.parameters)) if isinstance(v, str) else float(v)

@@ -45,6 +45,19 @@ from .common import fluid
 
 PARAMETERS: dict[str, str] = {}
 
+#: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
+NAMES = frozenset({
+    "energy_imbalance_max",
+    "far_end_temperature_change",
+    "front_error_final",
+    "front_error_rms",
+    "front_half_crossing_error",
+    "neumann_lambda",
+    "temperature_l2_final",
+    "wall_heat_error",
+})
+
+
 
 def reference(run) -> NeumannFreezing:
     """The Neumann problem the case poses (see the module doc)."""

@@ -12,6 +12,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -239,6 +240,70 @@ def test_separate_scheduler_and_worker_give_the_same_metrics(local_bench, case_f
     finally:
         for p in reversed(procs):
             p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
+    """A real cluster (a scheduler and two workers without nannies, as separate processes): the
+    worker running a point is killed (SIGKILL) mid-run.  The point is retried on the other
+    worker or recorded as failed, the other point finishes, and the report builds."""
+    from distributed import Client
+
+    long_tank = tmp_path / "cases" / "tiny_tank.toml"      # three times as long: time to kill it
+    long_tank.parent.mkdir()
+    long_tank.write_text(TINY.replace("end = 0.3", "end = 0.9").replace("window = [0.15, 0.3]", "window = [0.3, 0.9]"))
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                     "--scheduler-file", str(sched_file)])]
+    workers = []
+    try:
+        deadline = time.time() + 60
+        while not sched_file.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            workers.append(_start(["distributed.cli.dask_worker", address, "--nthreads", "1", "--no-nanny",
+                                   "--no-dashboard", "--host", "127.0.0.1", "--local-directory", str(tmp_path)],
+                                  env={"NUMBA_NUM_THREADS": "1"}))
+        procs += workers
+        with Client(address, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=90)
+            pids = c.run(os.getpid)                           # worker address -> pid
+            runs, reports = tmp_path / "runs", tmp_path / "reports"
+            bench = subprocess.Popen(
+                [sys.executable, "-c", "import sys; from sphbench import cli; sys.exit(cli.main(sys.argv[1:]))",
+                 "bench", "--cases", str(long_tank), "--backends", "isph-numba", "--scheduler", address,
+                 "--runs-dir", str(runs), "--reports-dir", str(reports), "--force"],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            procs.append(bench)
+            killed = None
+            deadline = time.time() + 120
+            while killed is None and time.time() < deadline and bench.poll() is None:
+                busy = [addr for addr, keys in c.processing().items() if keys]
+                if busy:
+                    killed = busy[0]
+                    time.sleep(1.0)                           # well into the run (loading the cache, stepping)
+                    os.kill(pids[killed], signal.SIGKILL)
+                time.sleep(0.05)
+            out, _ = bench.communicate(timeout=600)
+        assert killed is not None, out
+        assert bench.returncode in (0, cli.EXIT_BLOWUP), out
+        outcomes = {o["run_id"]: o for o in read_ledger(runs)["outcomes"]}
+        assert sorted(outcomes) == ["tiny_tank[resolution=6]", "tiny_tank[resolution=8]"], out
+        statuses = sorted(o["status"] for o in outcomes.values())
+        assert statuses in (["ok", "ok"], ["failed", "ok"]), out      # retried, or recorded as failed
+        for o in outcomes.values():
+            if o["status"] == "failed":
+                assert "Killed" in o["message"] or "worker" in o["message"].lower(), o
+        assert (reports / "index.html").is_file() and (reports / "report.md").is_file()
+    finally:
+        for p in reversed(procs):
+            if p.poll() is None:
+                p.terminate()
         for p in reversed(procs):
             try:
                 p.wait(timeout=20)

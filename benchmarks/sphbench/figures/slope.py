@@ -32,6 +32,46 @@ def _method(ds) -> list[str]:
     return [ds.attrs["backend"]] + ([force] if force else [])
 
 
+def wall_treatment(ds) -> str:
+    """What held the fluid off the walls in a run: the wall contact and/or the safety net
+    (their distances in spacings, from the options the backend recorded)."""
+    contact = float(ds.attrs.get("info_option_wall_contact", 0.0) or 0.0)
+    net = float(ds.attrs.get("info_option_wall_clearance", 0.0) or 0.0)
+    parts = ([f"wall contact {contact:g} d"] if contact else []) + ([f"safety net {net:g} d"] if net else [])
+    return " + ".join(parts) or "kernel wall alone"
+
+
+def _made_as_the_case_says(ds) -> bool:
+    return ds.attrs.get("case_overrides", "") in ("", "[]")
+
+
+def fronts_by_wall_treatment(results: list[tuple[xr.Dataset, object]], path: Path, title: str = "") -> Path:
+    """L(t) of runs that differ in how the walls hold the fluid (one colour per treatment,
+    solid at d = 0.5 mm, dash-dot finer), with the count of particles that crossed the plate."""
+    fig, ax = plt.subplots(figsize=(6.2, 4.2))
+    treatments = sorted({wall_treatment(ds) for ds, _ in results})
+    colours = plt.get_cmap("tab10")
+    for ds, run in sorted(results, key=lambda r: (wall_treatment(r[0]), -float(r[0].attrs["spacing_m"]))):
+        s = slope_metrics.setup(ds, run)
+        t, xf = slope_metrics.front_series(ds)
+        d_mm = s["d"] * 1e3
+        crossed = float(ds["wall_crossings"]) if "wall_crossings" in ds else float("nan")
+        others = [o.split(".")[-1] for o in json.loads(ds.attrs.get("case_overrides", "[]") or "[]")
+                  if "wall_" not in o and "resolution" not in o]       # what else the run changed
+        ax.plot(t, (xf - s["exit_x"]) * 1e3, "-" if abs(d_mm - 0.5) < 1e-6 else "-.",
+                color=colours(treatments.index(wall_treatment(ds))), lw=1.5,
+                label=f"{wall_treatment(ds)}, d = {d_mm:g} mm{' (' + ', '.join(others) + ')' if others else ''}: "
+                      f"{crossed:.0f} crossed")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("L = front - tank exit [mm]")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(title or "slope: L(t) by wall treatment", fontsize=10)
+    return _save(fig, path)
+
+
 def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, title: str = "") -> Path:
     """L(t) = x_f - x_exit of each (dataset, run), one colour per angle, with
     Huppert's x_N - x_exit dashed (drawn where Huppert's Re < 1 would hold is not
@@ -146,7 +186,8 @@ def _pairs(case, results):
 
 def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, str]]:
     out = Path(out_dir)
-    pairs = _pairs(case, results)
+    every = _pairs(case, results)
+    pairs = [(ds, r) for ds, r in every if _made_as_the_case_says(ds)]     # experiments (--set) apart
     figs: list[tuple[Path, str]] = []
 
     def rule(ds):
@@ -180,9 +221,20 @@ def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, 
                      "particles at t = 0, 0.5, ..., 2.5 s at 19.5 deg (the counterpart of the seed's Fig. 5); "
                      f"animation: slope_19.5deg.gif"))
         slope_animation(ds, out / "slope_19.5deg.gif")
-    res = [(ds, r) for ds, r in pairs if abs(_theta_deg(ds) - 19.5) < 1e-9 and rule(ds) == 0]
+    # the resolution study: every run at 19.5 deg (a finer spacing is an override) with the
+    # default's wall treatment (runs that change it have a figure of their own, below)
+    default_walls = {wall_treatment(ds) for ds, _ in mid} or {wall_treatment(ds) for ds, _ in every}
+    res = [(ds, r) for ds, r in every if abs(_theta_deg(ds) - 19.5) < 1e-9 and rule(ds) == 0
+           and wall_treatment(ds) in default_walls]
     if len({float(ds.attrs["spacing_m"]) for ds, _ in res}) > 1:
         figs.append((front_against_huppert(res, out / "slope_front_L_resolution.png",
                                            "slope 19.5 deg: L(t) at every spacing"),
                      "front L(t) at 19.5 deg at every spacing run (solid: the seed's 0.5 mm; dotted: coarser; dash-dot: finer)"))
+    walls = [(ds, r) for ds, r in every if abs(_theta_deg(ds) - 19.5) < 1e-9 and rule(ds) == 0]
+    if len({wall_treatment(ds) for ds, _ in walls}) > 1:
+        figs.append((fronts_by_wall_treatment(walls, out / "slope_front_L_walls.png",
+                                              "slope 19.5 deg: L(t) by how the walls hold the fluid"),
+                     "front L(t) at 19.5 deg of runs that differ in the wall treatment (the default's wall contact, "
+                     "the old safety net, neither: `--set backend.isph-numba.wall_contact=... wall_clearance=...`), "
+                     "with the particles that crossed the plate"))
     return figs

@@ -185,18 +185,37 @@ class BackendOptionError(BackendError):
     """A backend option has an unknown name or a value out of range."""
 
 
+#: What stopped a run that blew up (``SimulationBlowUp.criterion``), typed so that a stability
+#: study can say what broke first.
+BLOWUP_CRITERIA = {
+    "non-finite": "a fluid particle's position or velocity is not finite",
+    "left-domain": "a fluid particle left the domain bounds",
+    "correction-not-converged": "the density correction did not reach its tolerance within its iteration cap",
+    "dt-collapsed": "the adaptive time step fell below its floor",
+    "interrupted": "the harness asked the run to stop (a signal)",
+}
+
+
 class SimulationBlowUp(BackendError):
     """The simulation became unphysical (non-finite values, particles leaving
     the domain, a correction loop that did not converge).
 
     ``partial`` holds the frames and diagnostics computed before the failure,
-    so nothing computed is lost; ``time`` is when it was detected.
+    so nothing computed is lost; ``time`` is when it was detected, ``step`` the
+    step, ``criterion`` one of :data:`BLOWUP_CRITERIA` and ``particles`` how many
+    fluid particles broke it at that step (None where unknown).
     """
 
-    def __init__(self, message: str, partial: RunOutput | None = None, time: float | None = None):
+    def __init__(self, message: str, partial: RunOutput | None = None, time: float | None = None,
+                 criterion: str | None = None, step: int | None = None, particles: int | None = None):
         super().__init__(message)
+        if criterion is not None and criterion not in BLOWUP_CRITERIA:
+            raise ValueError(f"unknown blow-up criterion {criterion!r}; known: {', '.join(BLOWUP_CRITERIA)}")
         self.partial = partial
         self.time = time
+        self.criterion = criterion
+        self.step = step
+        self.particles = particles
 
 
 class RunInterrupted(SimulationBlowUp):
@@ -206,7 +225,7 @@ class RunInterrupted(SimulationBlowUp):
 
     def __init__(self, message: str, partial: RunOutput | None = None, time: float | None = None,
                  signum: int | None = None):
-        super().__init__(message, partial, time)
+        super().__init__(message, partial, time, criterion="interrupted")
         self.signum = signum
 
     def with_partial(self, partial: RunOutput) -> "RunInterrupted":

@@ -37,3 +37,32 @@ def test_cli_exit_code_for_a_blow_up(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr().out
     assert code == cli.EXIT_BLOWUP
     assert "blew-up" in out and "result:" in out
+
+
+def test_a_blow_up_says_what_broke_first_typed(tmp_path):
+    """The literal variant on the resting tank: the correction hits its cap.  The dam break at
+    40 times its time step: a fluid particle leaves the domain or turns non-finite.  Each is
+    recorded with its criterion, step, time and count of offending fluid particles."""
+    case = load_case("hydrostatic", ["backend.isph-numba.variant=literal", "time.end=0.2",
+                                     "metrics.window=[0.1, 0.2]"])
+    res = run_one(case.runs({"resolution": 20})[0], "isph-numba", out_dir=tmp_path, progress=False)
+    with xr.open_dataset(res.path) as ds:
+        a = ds.attrs
+        assert a["blowup_criterion"] == "correction-not-converged"
+        assert a["blowup_step"] == ds.sizes["step"] and 0 < a["blowup_time_s"] < 0.2
+        assert 1 <= a["blowup_particles"] <= a["n_fluid"]
+        assert f"; {a['blowup_particles']} fluid particles)" in a["status_message"]
+    case = load_case("dam_break", ["numerics.dt=8.0 * spacing / sqrt(g * n2 * a)", "time.end=0.3",
+                                   "time.output_interval=0.05"])
+    res = run_one(case.runs({"resolution": 10})[0], "isph-numba", out_dir=tmp_path, progress=False)
+    assert res.status == "blew-up", res.message
+    with xr.open_dataset(res.path) as ds:
+        a = ds.attrs
+        assert a["blowup_criterion"] == "left-domain", a["status_message"]
+        assert a["blowup_step"] == 2 and a["blowup_particles"] >= 1
+    # an ok run has no blow-up record
+    ok = run_one(load_case("hydrostatic", ["time.end=0.06", "metrics.window=[0.02, 0.06]",
+                                           "physics.gravity_ramp_time=0.0"]).runs({"resolution": 10})[0],
+                 "isph-numba", out_dir=tmp_path, progress=False)
+    with xr.open_dataset(ok.path) as ds:
+        assert "blowup_criterion" not in ds.attrs

@@ -194,6 +194,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
 
     t0 = time.perf_counter()
     status, message, signum = "ok", "", None
+    blowup: dict = {}
     with stopper:
         try:
             out: RunOutput = backend.run(scene, cb)
@@ -202,6 +203,11 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
             status, message = ("interrupted" if interrupted else "blew-up"), str(exc)
             signum = getattr(exc, "signum", None) or stopper.signum
             out = exc.partial
+            # what broke, typed (interface.BLOWUP_CRITERIA), for stability studies
+            blowup = {"blowup_criterion": exc.criterion or "unknown",
+                      "blowup_time_s": float("nan") if exc.time is None else float(exc.time),
+                      "blowup_step": -1 if exc.step is None else int(exc.step),
+                      "blowup_particles": -1 if exc.particles is None else int(exc.particles)}
             if out is None:
                 if interrupted:
                     raise RunInterrupted(f"{exc}; {backend.name} returned no partial result, nothing written",
@@ -225,6 +231,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         "physics_modules": sorted(scene.physics),
         "materials": [dataclasses.asdict(m) for m in scene.materials],
         "walls": [dataclasses.asdict(w) for w in scene.walls],
+        **blowup,
         **env,
     }
     ds = to_dataset(scene, out, attrs)

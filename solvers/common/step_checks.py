@@ -48,3 +48,22 @@ def fluid_stats(pos, vel, mass, rows, bounds):
         else:
             bad += 1
     return ke, vmax, bad == 0, out == 0
+
+
+def offending_particles(criterion: str, pos, vel, fluid, bounds, density_error=None, tol=None):
+    """How many fluid particles (boolean mask ``fluid``) break ``criterion`` (one of
+    ``interface.BLOWUP_CRITERIA``) in the state given, for the blow-up's record; None where
+    a count has no meaning (a collapsed time step).  ``density_error``: (rho - rho0) / rho0 of
+    every particle, with ``tol``, for a correction that did not converge."""
+    import numpy as np
+
+    p, v = pos[fluid], vel[fluid]
+    finite = np.isfinite(p).all(axis=1) & np.isfinite(v).all(axis=1)
+    if criterion == "non-finite":
+        return int(np.count_nonzero(~finite))
+    if criterion == "left-domain":
+        x, y = p[finite, 0], p[finite, 1]
+        return int(np.count_nonzero((x < bounds[0]) | (x > bounds[1]) | (y < bounds[2]) | (y > bounds[3])))
+    if criterion == "correction-not-converged" and density_error is not None and tol is not None:
+        return int(np.count_nonzero(np.abs(density_error[fluid]) > tol))
+    return None

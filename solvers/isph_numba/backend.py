@@ -16,6 +16,7 @@ import numpy as np
 from ..common.density import shepard_average, summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.kernels import kernel_scale
+from ..common.step_checks import offending_particles
 from ..common.neighbours import all_rows, build_list, cell_order
 from ..common.phase_clock import PhaseClock
 from ..common.surface_tension import (END_FREE, END_NEUTRAL, END_PULL, MODE_KERNEL_GRADIENT, MODE_LAYER,
@@ -36,6 +37,8 @@ _CHAIN_ENDS = {"pull": END_PULL, "free": END_FREE, "neutral": END_NEUTRAL}
 #: forward Euler's viscous stability limit dt <= 0.125 h_k^2 / nu (Morris et al. 1997)
 VISCOUS_EULER_LIMIT = 0.125
 
+_CRITERIA = {stepper.STATUS_NONFINITE: "non-finite", stepper.STATUS_NOT_CONVERGED: "correction-not-converged",
+             stepper.STATUS_LEFT_DOMAIN: "left-domain"}
 _STATUS_TEXT = {
     stepper.STATUS_NONFINITE: "non-finite position or velocity",
     stepper.STATUS_NOT_CONVERGED: "density correction did not reach the tolerance within its iteration cap",
@@ -335,10 +338,15 @@ class ISPHNumba(Backend):
             **{f"option_{key}": (val if not isinstance(val, bool) else int(val)) for key, val in opts.items()},
         })
         if status != stepper.STATUS_OK:
+            criterion = _CRITERIA[status]
+            # rho holds the constraint densities of the last correction pass (deficit included)
+            count = offending_particles(criterion, pos, vel, kind == FLUID, scene.bounds, rho / parts.rho0 - 1.0, tol)
             raise SimulationBlowUp(
                 f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
                 f"max density error {log.max_error[k - 1]:.3g}, tolerance {tol:g}, "
-                f"{int(log.iterations[k - 1])} iterations)", partial=out, time=t)
+                f"{int(log.iterations[k - 1])} iterations"
+                + (f"; {count} fluid particles" if count is not None else "") + ")",
+                partial=out, time=t, criterion=criterion, step=k, particles=count)
         if stop is not None:
             raise stop.with_partial(out)
         return out

@@ -80,7 +80,7 @@ from ..common.phase_clock import PhaseClock
 from ..common.pressure_gradient import lattice_gradient_moment
 from ..interface import (FLUID, WALL, Backend, BackendOptionError, RunOutput, Scene,
                          SimulationBlowUp, check_supported, stop_requested)
-from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE
+from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, offending_particles
 from ..common.surface_tension import MODE_LAYER, capillary_dt_limit, capillary_work
 from . import stepper
 from .state import PHASES, Particles, StepSettings, grown, step_log
@@ -91,6 +91,8 @@ _DIFFUSION = {"antuono": stepper.DIFFUSION_ANTUONO, "molteni": stepper.DIFFUSION
 
 _GRAD_MODES = {"m4": 0, "thomas-couchman": 1}
 
+_CRITERIA = {STATUS_NONFINITE: "non-finite", STATUS_LEFT_DOMAIN: "left-domain",
+             stepper.STATUS_DT_COLLAPSED: "dt-collapsed"}
 _STATUS_TEXT = {
     STATUS_NONFINITE: "non-finite position or velocity",
     STATUS_LEFT_DOMAIN: "a fluid particle left the domain bounds",
@@ -361,10 +363,13 @@ class WCSPHNumba(Backend):
             **{f"option_{key}": ("none" if val is None else val) for key, val in opts.items()},
         })
         if status != stepper.STATUS_OK:
+            criterion = _CRITERIA[status]
+            count = offending_particles(criterion, pos, vel, kind == FLUID, scene.bounds)
             raise SimulationBlowUp(
                 f"{self.name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k}; "
-                f"max density error {log.max_error[k - 1] if k else 0.0:.3g}, c0 = {c0:.3g} m/s)",
-                partial=out, time=t)
+                f"max density error {log.max_error[k - 1] if k else 0.0:.3g}, c0 = {c0:.3g} m/s"
+                + (f"; {count} fluid particles" if count is not None else "") + ")",
+                partial=out, time=t, criterion=criterion, step=k, particles=count)
         if stop is not None:
             raise stop.with_partial(out)
         return out

@@ -29,6 +29,7 @@ test: $(STAMP)
 # reports/report.md.  Results already computed are reused (content-addressed).
 # SPHBENCH_SCHEDULER=tcp://HOST:PORT runs the same matrix on an existing Dask cluster.
 benchmarks: $(STAMP)
+	$(BIN)/sphbench stability
 	$(BIN)/sphbench bench
 
 benchmarks-quick: $(STAMP)

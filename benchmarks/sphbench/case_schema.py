@@ -126,6 +126,12 @@ SECTIONS: dict[str, dict[str, Key]] = {
                               "figures; absent = the metric of the first [[gates]] with a max"),
         "snapshot_times": Key(NUMBER_LIST, "times [s] of the report's particle snapshots; absent = four "
                               "evenly spaced frames", minimum=0.0),
+        "stability_dt_factors": Key(NUMBER_LIST, "the stability study (`sphbench stability`): the case's quick "
+                                    "point (else its first run) at its dt times each factor, until it breaks",
+                                    exclusive_minimum=0.0, maximum=1000.0),
+        "stability_point": Key(SWEEP_POINTS, "the point of the stability study, e.g. { theta_deg = [19.5], "
+                               "resolution = [10] } (the first value of each key; any value, listed in [sweep] "
+                               "or not); absent = the quick point, else the first run"),
     },
 }
 

@@ -224,6 +224,23 @@ def cmd_perf(args) -> int:
     return 0
 
 
+def cmd_stability(args) -> int:
+    from .stability import STABILITY_DIR, run_study, stability_map, write_report
+
+    points = run_study(args.cases or None, args.backends.split(",") if args.backends else None,
+                       Path(args.runs_dir) if args.runs_dir else None, stream=sys.stdout)
+    if not points:
+        print("stability: no case declares [benchmark] stability_dt_factors")
+        return 0
+    path = write_report(points, Path(args.reports_dir) if args.reports_dir else STABILITY_DIR)
+    for r in stability_map(points):
+        print(f"{r['case']} on {r['backend']}: stable to dt x {r['largest_stable_dt_over_nominal']:g}; "
+              f"broke first: {r['broke_first']}; cheapest within 10 % of the nominal error: "
+              f"{r['cheapest_within_10pct_of_nominal']}")
+    print(f"stability report: {path}")
+    return 0
+
+
 def cmd_schema(args) -> int:
     from .case_schema import describe
 
@@ -293,6 +310,12 @@ def main(argv: list[str] | None = None) -> int:
     pf.add_argument("--max-fluid", type=float, default=1e6,
                     help="the largest scaling tank, in fluid particles (default 1e6)")
     pf.set_defaults(func=cmd_perf)
+    st = sub.add_parser("stability", help="the time-step sweeps of the cases that declare them (reports/stability)")
+    st.add_argument("--cases", nargs="*", default=[], help="case names or files (default: every case file)")
+    st.add_argument("--backends", default=None, help="comma-separated backends (default: every installed one)")
+    st.add_argument("--runs-dir", default=None, help="results folder (default reports/runs)")
+    st.add_argument("--reports-dir", default=None, help="where the study's report goes (default reports/stability)")
+    st.set_defaults(func=cmd_stability)
     ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
     ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")
     ck.add_argument("--only", action="append", default=[], metavar="CHECK", help="run only this check (repeatable)")

@@ -289,9 +289,21 @@ def write_report(cases: list[str] | None = None, runs_dir: Path = RUNS_DIR, out_
     blocks.append(("h2", "Stability"))
     unstable = [r for r in all_rows if r["status"] != "ok"]
     failed = [o for o in ledger.get("outcomes", []) if o["status"] == "failed"]
+    study = out / "stability" / "stability.json"
+    if study.is_file():
+        blocks.append(("p", "The time-step sweeps (`sphbench stability`, part of `make benchmarks`): each case that "
+                            "declares `[benchmark] stability_dt_factors` at its nominal dt times each factor, until "
+                            "it breaks (typed: what broke, when). The whole study: "
+                            f"`{_rel(study.parent / 'summary.md', out)}`."))
+        blocks.append(("table", pd.DataFrame(json.loads(study.read_text()))))
+        if (study.parent / "dt_sweep.png").is_file():
+            blocks.append(("figure", _rel(study.parent / "dt_sweep.png", out),
+                           "error (top) and wall time (bottom) against dt over the nominal, per case and backend; "
+                           "dotted: the first dt that broke"))
+    else:
+        blocks.append(("p", "No stability study yet: `sphbench stability` (run by `make benchmarks`)."))
     blocks.append(("p", f"{len(unstable)} result file(s) of a run that did not finish cleanly, "
-                        f"{len(failed)} run(s) of the last matrix that left no result. A stability study "
-                        "(time-step and resolution limits) will fill this section."))
+                        f"{len(failed)} run(s) of the last matrix that left no result."))
     if unstable:
         blocks.append(("table", _table(unstable, ["case", "label", "run", "status", "steps", "revision"])))
 

@@ -1,0 +1,58 @@
+"""The stability study: a case's time-step sweep, what broke first, the map and its report."""
+import json
+
+import xarray as xr
+
+from sphbench import cli
+from sphbench.cases import load_case
+from sphbench.stability import run_study, stability_map, study_runs, write_report
+
+from test_bench import TINY     # the bench tests' tiny tank
+
+
+def test_a_time_step_sweep_until_it_breaks(tmp_path):
+    """The tiny tank at 1, 4 and 16 times its dt, and at 64 times, which its own output interval
+    refuses: every factor is accounted for, the map's largest stable factor is the last of an
+    unbroken run of 'ok', and the report has the map, every point and the figure."""
+    case_file = tmp_path / "tiny_tank.toml"
+    case_file.write_text(TINY.replace("[benchmark]", "[benchmark]\nstability_dt_factors = [1, 4, 16, 64]"))
+    case = load_case(str(case_file))
+    study = study_runs(case)
+    assert [f for f, _ in study] == [1.0, 4.0, 16.0, 64.0]
+    nominal = float(study[0][1].numerics["dt"])
+    assert float(study[1][1].numerics["dt"]) == 4.0 * nominal
+    assert isinstance(study[-1][1], Exception)                       # 64 dt > the output interval
+    points = run_study([str(case_file)], ["isph-numba"], tmp_path / "runs")
+    assert [p.factor for p in points] == [1.0, 4.0, 16.0, 64.0]
+    assert points[-1].status == "refused"
+    for p in points[:-1]:
+        assert p.status in ("ok", "blew-up", "not run")
+        if p.status == "blew-up":
+            assert p.criterion and p.step >= 1
+    (row,) = stability_map(points)
+    ok_prefix = []
+    for p in points:
+        if p.status != "ok":
+            break
+        ok_prefix.append(p.factor)
+    assert row["largest_stable_dt_over_nominal"] == (ok_prefix[-1] if ok_prefix else 0.0)
+    assert row["broke_first"].startswith("x")
+    # a run of the study is an experiment: it never stands for the case's matrix point
+    with xr.open_dataset(points[0].path) as ds:
+        assert "numerics.dt=" in ds.attrs["case_overrides"]
+    path = write_report(points, tmp_path / "stability")
+    text = path.read_text()
+    assert "## The map" in text and "| tiny_tank | isph-numba |" in text and "refuses it" in text
+    assert (tmp_path / "stability" / "dt_sweep.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "stability" / "stability.json").read_text())[0]["case"] == "tiny_tank"
+    # and again: every run is reused (content-addressed), same points
+    again = run_study([str(case_file)], ["isph-numba"], tmp_path / "runs")
+    assert [(p.factor, p.status, p.path) for p in again] == [(p.factor, p.status, p.path) for p in points]
+
+
+def test_stability_cli_without_a_study(tmp_path, capsys):
+    case_file = tmp_path / "tiny_tank.toml"
+    case_file.write_text(TINY)
+    assert cli.main(["stability", "--cases", str(case_file), "--runs-dir", str(tmp_path / "r"),
+                     "--reports-dir", str(tmp_path / "s")]) == 0
+    assert "no case declares" in capsys.readouterr().out

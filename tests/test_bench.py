@@ -364,7 +364,7 @@ def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench,
     assert any(line.startswith("gate: REGRESSION") and "case tiny_tank" in line and "resolution=8" in line
                and "metric rms_speed_over_sqrt_gH" in line for line in failing), captured.err
     # the other point's result was made from the file's old content: it no longer stands for the
-    # point (the case file is the point's definition, by sha256), so it is missing, not passed
+    # point (its resolved case is the point's definition), so it is missing, not passed
     assert [line for line in failing if "resolution=6" in line] == [
         line for line in failing if line.startswith("gate: MISSING") and "resolution=6" in line] != []
     assert re.search(r"tiny_tank\s+isph-numba\s+resolution=8\s+rms_speed_over_sqrt_gH\s+\S+\s+\S+\s+\+\d+\.\d %"
@@ -401,7 +401,7 @@ def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
 def test_an_edited_copy_of_a_case_file_does_not_stand_for_its_point(local_bench, case_files, tmp_path, capsys):
     """A copy of the case file elsewhere, doctored (a run half as long) but with the same
     [case] name, writes into the point's folder; it is newer than the point's result, yet the
-    gate and --bless keep to results made from the case file itself (by sha256)."""
+    gate and --bless keep to results made from the case file itself (by their recorded resolved case)."""
     runs = tmp_path / "runs"
     shutil.copytree(local_bench["runs"], runs)
     baselines = tmp_path / "baselines.toml"

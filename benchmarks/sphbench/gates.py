@@ -3,7 +3,7 @@ and against committed baselines (``benchmarks/baselines.toml``).
 
 For each matrix point (case, run, backend) the newest result file under the
 runs folder is taken, whatever revision made it, made with no override from the
-point's own case file by content (sha256; :mod:`sphbench.results`).
+point's own resolved case (:mod:`sphbench.results`).
 Each checked metric -- every ``[[gates]]`` metric of the case and its primary
 metric -- gets a verdict:
 
@@ -138,10 +138,11 @@ def _worsening(worse: str, baseline: float, now: float) -> float:
 
 def _latest_for(points: list[MatrixPoint], runs_dir: Path) -> dict[tuple, ResultFile]:
     """(case, run_id, backend) -> the newest result of each point made from the point's own
-    case file (by content: a doctored copy with the same case name does not count)."""
+    resolved case (a doctored copy with the same case name does not count)."""
     found = {}
-    for case, sha in {(p.case, p.run.case.sha256) for p in points}:
-        found.update({(case, *k): v for k, v in latest(runs_dir, case, case_sha256=sha).items()})
+    for case in {p.case for p in points}:
+        resolved = {p.run.run_id: p.run.resolved() for p in points if p.case == case}
+        found.update({(case, *k): v for k, v in latest(runs_dir, case, resolved=resolved).items()})
     return found
 
 

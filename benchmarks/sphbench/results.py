@@ -5,13 +5,16 @@ the key changes with the code revision, so the same matrix point has one file
 per revision (and per override or option set).  "The latest result" of a
 point is the newest file (by its ``created_utc``, then its modification time) whose ``run_id`` and
 ``backend`` attributes are the point's, that was made with no case override (a run with
-``--set`` is an experiment, not the point) and, where the caller gives it, from the case file
-the point is defined by, by content (its sha256: an edited copy of a case file elsewhere with
-the same ``[case] name`` writes into the same folder, and must not stand for the point),
+``--set`` is an experiment, not the point) and, where the caller gives them, from the point's
+resolved case (its parameters, physics, numerics, time, geometry, metrics settings and backend
+options, as recorded in ``resolved_parameters``: an edited copy of a case file elsewhere with
+the same ``[case] name`` writes into the same folder, and must not stand for the point; an edit
+that changes none of these, a comment or the ``[benchmark]`` table, keeps the results),
 whatever revision made it.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +32,7 @@ class ResultFile:
     options: str                 # the backend options (JSON) the run used
     overrides: str               # the case overrides (--set, JSON) it was made with
     case_sha256: str             # sha256 of the case file it was made from
+    resolved: str                # the resolved case it was made from (JSON)
     created_utc: str
     status: str
     revision: str
@@ -49,7 +53,8 @@ def index(runs_dir: Path, case: str) -> list[ResultFile]:
                 a = ds.attrs
                 out.append(ResultFile(path, str(a["case"]), str(a["run_id"]), str(a["backend"]),
                                       str(a.get("backend_options", "")), str(a.get("case_overrides", "")),
-                                      str(a.get("case_sha256", "")), str(a.get("created_utc", "")),
+                                      str(a.get("case_sha256", "")), str(a.get("resolved_parameters", "")),
+                                      str(a.get("created_utc", "")),
                                       str(a.get("status", "")), str(a.get("git_revision", "")),
                                       {m: float(ds[m]) for m in metric_names(ds)}))
         except (OSError, KeyError, ValueError):   # not a result file (or a foreign one): skip it
@@ -64,18 +69,28 @@ def made_as_the_case_says(r: ResultFile) -> bool:
 
 
 def latest(runs_dir: Path, case: str, by_options: bool = False,
-           case_sha256: str | None = None) -> dict[tuple, ResultFile]:
+           resolved: dict[str, dict] | None = None) -> dict[tuple, ResultFile]:
     """(run_id, backend) -> the newest result file made as the case says (no override;
-    whatever revision made it; with ``case_sha256``, only from a case file of that content);
+    whatever revision made it; with ``resolved`` (run_id -> the point's resolved case), only a
+    result made from that resolved case);
     with ``by_options`` every result counts and the key also holds the backend options and
     the case overrides, so runs made otherwise are kept apart."""
     newest: dict[tuple, ResultFile] = {}
     for r in index(runs_dir, case):
         if not by_options and not made_as_the_case_says(r):
             continue
-        if case_sha256 is not None and r.case_sha256 != case_sha256:
+        if resolved is not None and r.run_id in resolved and not _same_case(r.resolved, resolved[r.run_id]):
             continue
         key = (r.run_id, r.backend, r.options, r.overrides) if by_options else (r.run_id, r.backend)
         if key not in newest or r.age_key > newest[key].age_key:
             newest[key] = r
     return newest
+
+
+def _same_case(recorded: str, expected: dict) -> bool:
+    """Whether a result's ``resolved_parameters`` (JSON) are those of ``expected`` (a
+    RunSpec.resolved()), compared as data (as the dataset writes them: JSON, non-JSON values as str)."""
+    try:
+        return json.loads(recorded) == json.loads(json.dumps(expected, default=str))
+    except (TypeError, ValueError):
+        return False

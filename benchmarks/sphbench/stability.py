@@ -27,6 +27,10 @@ from .solvers import registry
 STABILITY_DIR = REPO / "reports" / "stability"
 
 
+#: statuses of a run whose simulation finished (a metrics failure is not an instability)
+RAN = ("ok", "metrics-failed")
+
+
 @dataclass
 class StabilityPoint:
     case: str
@@ -115,7 +119,7 @@ def run_study(cases: list[str] | None = None, backends: list[str] | None = None,
                     print(f"  {case.name} on {backend.name}, dt x {factor:g}: {p.status}"
                           + (f" ({p.criterion} at t = {p.time_s:.4g} s)" if p.criterion else
                              f", {p.error_metric} = {p.error:.4g}, {p.wall_time_s:.1f} s"), file=stream, flush=True)
-                broken = p.status != "ok"
+                broken = p.status not in RAN
     return points
 
 
@@ -146,13 +150,13 @@ def stability_map(points: list[StabilityPoint]) -> list[dict]:
     rows = []
     for key in sorted({(p.case, p.backend) for p in points}):
         ps = sorted((p for p in points if (p.case, p.backend) == key), key=lambda p: p.factor)
-        stable = [p for p in ps if p.status == "ok"]
+        stable = [p for p in ps if p.status in RAN]
         largest = 0.0
         for p in ps:
-            if p.status != "ok":
+            if p.status not in RAN:
                 break
             largest = p.factor
-        first_broken = next((p for p in ps if p.status not in ("ok", "not run")), None)
+        first_broken = next((p for p in ps if p.status not in (*RAN, "not run")), None)
         nominal = next((p for p in ps if p.factor == 1.0 and p.status == "ok"), None)
         cheap = None
         if nominal is not None and math.isfinite(nominal.error):
@@ -195,8 +199,8 @@ def write_report(points: list[StabilityPoint], out_dir: Path = STABILITY_DIR) ->
     for j, name in enumerate(cases):
         for backend in sorted({p.backend for p in points if p.case == name}):
             ps = sorted((p for p in points if p.case == name and p.backend == backend), key=lambda p: p.factor)
-            ok = [p for p in ps if p.status == "ok"]
-            broke = [p for p in ps if p.status not in ("ok", "not run", "refused")]
+            ok = [p for p in ps if p.status in RAN]
+            broke = [p for p in ps if p.status not in (*RAN, "not run", "refused")]
             line, = axes[0, j].plot([p.factor for p in ok], [abs(p.error) for p in ok], "o-", label=backend)
             axes[1, j].plot([p.factor for p in ok], [p.wall_time_s for p in ok], "o-", color=line.get_color())
             for p in broke:

@@ -98,7 +98,8 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     t, xf = front_series(ds)
     end = float(t[-1])
     t0, t1 = [float(v) for v in run.case.metrics.get("fit_window", [1.0, 2.5])]
-    if end < t1 - 1e-9:
+    # frames fall on the nearest whole step, so the last may be up to dt / 2 before the end time
+    if end < t1 - 0.5 * float(run.numerics["dt"]) - 1e-9:
         raise ValueError(f"the run ends at {end:g} s, before the end of the fit window [{t0:g}, {t1:g}] s")
     sel = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
     if sel.sum() < 3:

@@ -24,9 +24,10 @@ test: $(STAMP)
 	$(BIN)/sphbench bench --quick
 	$(BIN)/sphbench gate --quick
 
-# The default matrix ([benchmark] default of every case file x every installed backend that
-# supports the case's physics) on an embedded Dask LocalCluster, then reports/index.html and
-# reports/report.md.  Results already computed are reused (content-addressed).
+# The stability study (sphbench stability: the time-step sweeps the case files declare, about
+# 2 min), then the default matrix ([benchmark] default of every case file x every installed
+# backend that supports the case's physics) on an embedded Dask LocalCluster, then
+# reports/index.html and reports/report.md.  Results already computed are reused (content-addressed).
 # SPHBENCH_SCHEDULER=tcp://HOST:PORT runs the same matrix on an existing Dask cluster.
 benchmarks: $(STAMP)
 	$(BIN)/sphbench stability

@@ -18,6 +18,10 @@ Metrics
                                  (more than a support from the side walls) of the top
                                  particle's y + d/2
   kinetic_energy_final          E_k / (M g H) at the last frame (M the fluid mass per depth)
+  kinetic_energy_growth         mean E_k over the window's last quarter / over its first quarter
+                                 (a tank at rest has no source: > 1 is energy growing)
+  min_pair_distance_over_d      the smallest fluid-fluid distance over the window's frames, / d
+                                 (clumping: particles pairing up or collapsing onto each other)
   wall_crossings                fluid particles that crossed a wall (must be 0)
 """
 from __future__ import annotations
@@ -35,6 +39,8 @@ PARAMETERS = {"window": "[t0, t1] in s, the time window of the statistics (defau
 #: the metrics ``compute`` returns (the union over its variants; the runner refuses others)
 NAMES = frozenset({
     "kinetic_energy_final",
+    "kinetic_energy_growth",
+    "min_pair_distance_over_d",
     "max_speed_over_sqrt_gH",
     "pressure_l2_mean_over_frames",
     "pressure_l2_of_time_mean",
@@ -93,7 +99,16 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     f_all = fluid(ds)
     m = f_all["mass"].values
     ke_final = 0.5 * np.sum(m * (f_all["u"].values[-1] ** 2 + f_all["v"].values[-1] ** 2)) / (m.sum() * g * H)
+    # energy growth without a source, and clumping, over the window
+    ke = 0.5 * np.sum(w["mass"].values * (w["u"].values ** 2 + w["v"].values ** 2), axis=1)
+    q = max(len(ke) // 4, 1)
+    growth = float(np.mean(ke[-q:]) / np.mean(ke[:q])) if np.mean(ke[:q]) > 0 else float("nan")
+    from scipy.spatial import cKDTree
+    closest = min(float(cKDTree(np.column_stack([xs[k], w["y"].values[k]])).query(
+        np.column_stack([xs[k], w["y"].values[k]]), k=2)[0][:, 1].min()) for k in range(xs.shape[0]))
     return {
+        "kinetic_energy_growth": (growth, "1", "mean kinetic energy over the window's last quarter / its first quarter"),
+        "min_pair_distance_over_d": (closest / d, "1", "smallest fluid-fluid distance over the window / spacing"),
         "pressure_l2_of_time_mean": (l2_mean_field, "1", f"relative L2 error of the time-mean pressure over [{t0:g}, {t1:g}] s"),
         "pressure_l2_mean_over_frames": (float(np.mean(per_frame)), "1", "relative L2 pressure error, frame by frame, averaged"),
         "pressure_linf_of_time_mean": (linf, "1", "max error of the time-mean pressure / (rho0 g H)"),

@@ -197,7 +197,9 @@ def test_missing_file_and_unknown_case_name(tmp_path):
     assert error(path) == f"{path}: no such case file"
     with pytest.raises(CaseError) as exc:
         load_case("hydrostatc")
-    assert str(exc.value).startswith(f"no case named 'hydrostatc' in {CASES_DIR} (did you mean hydrostatic?); cases: ")
+    # the closest name first (hydrostatic_long_rest is close too)
+    assert str(exc.value).startswith(f"no case named 'hydrostatc' in {CASES_DIR} (did you mean hydrostatic")
+    assert "; cases: " in str(exc.value) and "dam_break" in str(exc.value)
 
 
 # ---------------------------------------------------------------- the command line

@@ -202,21 +202,41 @@ def _start(args, env=None, **kw):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
 
 
+def _scheduler(tmp_path) -> tuple[subprocess.Popen, str]:
+    """A Dask scheduler in a process of its own on 127.0.0.1: (process, address)."""
+    sched_file = tmp_path / "scheduler.json"
+    proc = _start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                   "--scheduler-file", str(sched_file)])
+    deadline = time.time() + 60
+    while not sched_file.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    return proc, json.loads(sched_file.read_text())["address"]
+
+
+def _worker(address, tmp_path, *flags) -> subprocess.Popen:
+    return _start(["distributed.cli.dask_worker", address, "--nthreads", "1", *flags, "--no-dashboard",
+                   "--host", "127.0.0.1", "--local-directory", str(tmp_path)], env={"NUMBA_NUM_THREADS": "1"})
+
+
+def _stop(procs) -> None:
+    for p in reversed(procs):
+        if p.poll() is None:
+            p.terminate()
+    for p in reversed(procs):
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
 def test_separate_scheduler_and_worker_give_the_same_metrics(local_bench, case_files, tmp_path):
     from distributed import Client
 
-    sched_file = tmp_path / "scheduler.json"
-    procs = [_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                     "--scheduler-file", str(sched_file)])]
+    sched, address = _scheduler(tmp_path)
+    procs = [sched]
     try:
-        deadline = time.time() + 60
-        while not sched_file.exists() and time.time() < deadline:
-            time.sleep(0.2)
-        address = json.loads(sched_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
-        procs.append(_start(["distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
-                             "--no-dashboard", "--host", "127.0.0.1", "--local-directory", str(tmp_path)],
-                            env={"NUMBA_NUM_THREADS": "1"}))
+        procs.append(_worker(address, tmp_path, "--nworkers", "1"))
         with Client(address, timeout="30s") as c:
             c.wait_for_workers(1, timeout=90)
         runs = tmp_path / "runs"
@@ -238,13 +258,7 @@ def test_separate_scheduler_and_worker_give_the_same_metrics(local_bench, case_f
                     assert float(a[m]) == float(b[m]), m         # the same numbers, not merely close
                 assert (a["p"].values == b["p"].values).all()
     finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        _stop(procs)
 
 
 def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
@@ -256,20 +270,10 @@ def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
     long_tank = tmp_path / "cases" / "tiny_tank.toml"      # three times as long: time to kill it
     long_tank.parent.mkdir()
     long_tank.write_text(TINY.replace("end = 0.3", "end = 0.9").replace("window = [0.15, 0.3]", "window = [0.3, 0.9]"))
-    sched_file = tmp_path / "scheduler.json"
-    procs = [_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                     "--scheduler-file", str(sched_file)])]
-    workers = []
+    sched, address = _scheduler(tmp_path)
+    procs = [sched]
     try:
-        deadline = time.time() + 60
-        while not sched_file.exists() and time.time() < deadline:
-            time.sleep(0.2)
-        address = json.loads(sched_file.read_text())["address"]
-        for _ in range(2):
-            workers.append(_start(["distributed.cli.dask_worker", address, "--nthreads", "1", "--no-nanny",
-                                   "--no-dashboard", "--host", "127.0.0.1", "--local-directory", str(tmp_path)],
-                                  env={"NUMBA_NUM_THREADS": "1"}))
-        procs += workers
+        procs += [_worker(address, tmp_path, "--no-nanny") for _ in range(2)]
         with Client(address, timeout="30s") as c:
             c.wait_for_workers(2, timeout=90)
             pids = c.run(os.getpid)                           # worker address -> pid
@@ -287,10 +291,17 @@ def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
                 if busy:
                     killed = busy[0]
                     time.sleep(1.0)                           # well into the run (loading the cache, stepping)
+                    running = list(c.processing()[killed])   # what the worker holds as it dies
                     os.kill(pids[killed], signal.SIGKILL)
                 time.sleep(0.05)
             out, _ = bench.communicate(timeout=600)
-        assert killed is not None, out
+            story = c.story(*running) if killed else []
+        assert killed is not None and running, out
+        # the scheduler's own record: the task was processing on the worker that died, was taken
+        # back at its cleanup and run again (or erred): the kill hit a running task
+        moves = [(e[2], e[3], str(e[5])) for e in story if e[0] == "scheduler" and len(e) >= 6]
+        assert any(a == "processing" and b == "released" and "worker-cleanup" in why for a, b, why in moves), moves
+        assert any(b in ("memory", "erred") for _, b, _ in moves), moves
         assert bench.returncode in (0, cli.EXIT_BLOWUP), out
         outcomes = {o["run_id"]: o for o in read_ledger(runs)["outcomes"]}
         assert sorted(outcomes) == ["tiny_tank[resolution=6]", "tiny_tank[resolution=8]"], out
@@ -301,14 +312,7 @@ def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
                 assert "Killed" in o["message"] or "worker" in o["message"].lower(), o
         assert (reports / "index.html").is_file() and (reports / "report.md").is_file()
     finally:
-        for p in reversed(procs):
-            if p.poll() is None:
-                p.terminate()
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        _stop(procs)
 
 
 # ---------------------------------------------------------------- gates

@@ -42,10 +42,10 @@ def test_shifting_orders_a_disordered_interior_and_leaves_velocities_alone():
     surf[edge] = 1                                   # the outer rows stand for a free surface
     before = _concentration_gradient(pos, kind, mass, inner)
     v0, p0 = vel.copy(), pos.copy()
-    moved = np.zeros(n)
+    grad = np.zeros((n, 2))
     for _ in range(40):
         nl = build_list(pos, kind, 2.0 * HK + 0.5 * D)
-        shift_particles(pos, vel, mass, rho, surf, nl.fluid, nl.start, nl.index, HK, 2.0, 1e-3, moved)
+        shift_particles(pos, vel, mass, rho, surf, nl.fluid, nl.start, nl.index, HK, 2.0, 1e-3, grad)
     after = _concentration_gradient(pos, kind, mass, inner)
     assert np.sqrt(np.mean(after ** 2)) < 0.5 * np.sqrt(np.mean(before ** 2))
     np.testing.assert_array_equal(vel, v0)                          # no momentum, no viscosity
@@ -58,6 +58,6 @@ def test_no_shift_at_rest():
     ref = pos.copy()
     nl = build_list(pos, kind, 2.0 * HK + 0.5 * D)
     largest = shift_particles(pos, np.zeros((n, 2)), mass, np.full(n, RHO0), np.zeros(n, np.int8), nl.fluid,
-                              nl.start, nl.index, HK, 2.0, 1e-3, np.zeros(n))
+                              nl.start, nl.index, HK, 2.0, 1e-3, np.zeros((n, 2)))
     assert largest == 0.0
     np.testing.assert_array_equal(pos, ref)

@@ -31,7 +31,6 @@ class ResultFile:
     backend: str
     options: str                 # the backend options (JSON) the run used
     overrides: str               # the case overrides (--set, JSON) it was made with
-    case_sha256: str             # sha256 of the case file it was made from
     resolved: str                # the resolved case it was made from (JSON)
     created_utc: str
     status: str
@@ -53,7 +52,7 @@ def index(runs_dir: Path, case: str) -> list[ResultFile]:
                 a = ds.attrs
                 out.append(ResultFile(path, str(a["case"]), str(a["run_id"]), str(a["backend"]),
                                       str(a.get("backend_options", "")), str(a.get("case_overrides", "")),
-                                      str(a.get("case_sha256", "")), str(a.get("resolved_parameters", "")),
+                                      str(a.get("resolved_parameters", "")),
                                       str(a.get("created_utc", "")),
                                       str(a.get("status", "")), str(a.get("git_revision", "")),
                                       {m: float(ds[m]) for m in metric_names(ds)}))

@@ -17,23 +17,20 @@ correction; with D proportional to |v| dt the shift is a fraction of a step's tr
 """
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from .kernels import SIGMA_2D, m4_slope
 
 
 @njit(cache=True, parallel=True)
-def shift_particles(pos, vel, mass, rho, surf, rows, start, index, hk, coefficient, dt, moved):
+def shift_particles(pos, vel, mass, rho, surf, rows, start, index, hk, coefficient, dt, grad):
     """Shift the rows given (the fluid rows) as in the module notes; ``surf`` flags surface
-    particles (not shifted); writes each row's shift length [m] into ``moved`` and returns
-    the largest.  Two passes (the gradients at the unshifted positions, then the shifts),
-    so the result does not depend on the order of the rows."""
+    particles (not shifted); ``grad`` (N, 2) is a work array (grad C).  Returns the largest
+    shift [m].  Two passes (the gradients at the unshifted positions, then the shifts), so the
+    result does not depend on the order of the rows."""
     inv_h = 1.0 / hk
     cdw = SIGMA_2D / (hk * hk * hk)
     n = rows.shape[0]
-    gx_all = np.empty(n)
-    gy_all = np.empty(n)
     for a in prange(n):
         i = rows[a]
         gx = 0.0
@@ -48,17 +45,15 @@ def shift_particles(pos, vel, mass, rho, surf, rows, start, index, hk, coefficie
                     g = mass[j] / rho[j] * m4_slope(r * inv_h) / r
                     gx += g * dx
                     gy += g * dy
-        gx_all[a] = cdw * gx
-        gy_all[a] = cdw * gy
+        grad[i, 0] = cdw * gx
+        grad[i, 1] = cdw * gy
     largest = 0.0
     for a in prange(n):
         i = rows[a]
         d = coefficient * hk * math.sqrt(vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) * dt
-        sx = -d * gx_all[a]
-        sy = -d * gy_all[a]
+        sx = -d * grad[i, 0]
+        sy = -d * grad[i, 1]
         pos[i, 0] += sx
         pos[i, 1] += sy
-        s = math.sqrt(sx * sx + sy * sy)
-        moved[i] = s
-        largest = max(largest, s)
+        largest = max(largest, math.sqrt(sx * sx + sy * sy))
     return largest

@@ -169,9 +169,9 @@ def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt
     ``faces``, ``contact`` [m] (0 = off), ``depth`` [m]: the wall-contact constraint
     (``common.wall_contact``), projected before every evaluation of the densities, so the
     loop ends with both constraints met; it counts as converged only when the largest
-    contact violation found is within ``tol``.  ``contact_log`` (4,) receives the step's
-    contact impulse sum m dr x, y [kg m-1] (divide by dt for momentum), the number of
-    projections and the largest violation.
+    contact violation found is within ``tol``.  ``contact_log`` (3,) receives the step's
+    contact impulse sum m dr x, y [kg m-1] (divide by dt for momentum) and the number of
+    projections.
     """
     start = nl.start
     index = nl.index
@@ -189,12 +189,11 @@ def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt
     while True:
         cmax = 0.0
         if contact > 0.0:
-            cmax, over, jx, jy, moved = project_wall_contact(pos, mass, kind, rho0, fluid, start, index, hk, faces,
+            cmax, _, jx, jy, moved = project_wall_contact(pos, mass, kind, rho0, fluid, start, index, hk, faces,
                                                              contact, depth, tol)
             contact_log[0] += jx
             contact_log[1] += jy
             contact_log[2] += moved
-            contact_log[3] = max(contact_log[3], cmax)
         summation_density(pos, mass, fluid, start, index, hk, rho)
         mean_ratio = _interior_mean_ratio(rho, rho0, deficit, surf, fluid) if surface_mode == 1 else 1.0
         emax = _errors(rho, rho0, target, deficit, surf, surface_mode, mean_ratio, one_sided, fluid, err, pr2)

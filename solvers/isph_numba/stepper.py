@@ -144,8 +144,8 @@ def _step_loop(with_capillary: bool):
         pe = np.zeros(n)
         target = np.zeros(n)
         offset = np.zeros(n)
-        contact_log = np.zeros(4)
-        shifted = np.zeros(n)
+        contact_log = np.zeros(3)
+        shift_grad = np.zeros_like(pos)
         phase = log.phase_ns
         dt = s.dt
         n_rebuilds = 0
@@ -222,7 +222,7 @@ def _step_loop(with_capillary: bool):
             shift = 0.0
             if s.shifting > 0.0:
                 shift = shift_particles(pos, vel, parts.mass, rho, parts.surf, fluid, nl.start, nl.index, s.hk,
-                                        s.shifting, dt, shifted)
+                                        s.shifting, dt, shift_grad)
             t = (k + 1) * dt
             log.time[k] = t
             log.dt[k] = dt

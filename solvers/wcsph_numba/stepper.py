@@ -84,7 +84,7 @@ def _rates(with_capillary: bool):
         density of the wall pressure) and ``pr2`` = p / rho^2.  With surface tension on, adds the
         capillary force of ``common.surface_tension`` (``cap``) on the surface layer, and with
         ``s.contact`` > 0 the walls' contact pressure (``common.wall_contact``), whose
-        (largest violation, particles pushed, force x, y [N m-1]) go into ``cstat``.
+        (particles pushed, force x, y [N m-1]) go into ``cstat``.
         Returns max |acc| over the fluid rows."""
         pos = parts.pos
         fluid = nl.fluid
@@ -102,13 +102,12 @@ def _rates(with_capillary: bool):
                    s.hk, s.grad_mode, s.pressure_scale, s.viscous,
                    s.delta * s.hk * s.c0 if s.diffusion != DIFFUSION_OFF else 0.0, grad, use_gradient, acc, drho)
         if s.contact > 0.0:
-            cmax, pushed, fx, fy = contact_acceleration(pos, parts.mass, parts.kind, parts.rho0, fluid, nl.start,
-                                                        nl.index, s.hk, s.faces, s.contact, s.wall_depth,
-                                                        s.c0 * s.c0, acc)
-            cstat[0] = cmax
-            cstat[1] = pushed
-            cstat[2] = fx
-            cstat[3] = fy
+            _, pushed, fx, fy = contact_acceleration(pos, parts.mass, parts.kind, parts.rho0, fluid, nl.start,
+                                                     nl.index, s.hk, s.faces, s.contact, s.wall_depth,
+                                                     s.c0 * s.c0, acc)
+            cstat[0] = pushed
+            cstat[1] = fx
+            cstat[2] = fy
         t1 = now_ns()
         phase[PHASE_RATES] += t1 - t0
         if with_capillary:
@@ -228,7 +227,7 @@ def _step_loop(with_capillary: bool):
         drho = np.zeros(n)
         ones = np.ones(n)
         pr2 = np.zeros(n)
-        cstat = np.zeros(4)
+        cstat = np.zeros(3)
         phase = log.phase_ns
         n_rebuilds = 0
         status = STATUS_OK
@@ -291,9 +290,9 @@ def _step_loop(with_capillary: bool):
             log.kinetic_energy[k] = ke
             log.max_speed[k] = vmax
             log.guard_moves[k] = guarded
-            log.contact_pushes[k] = cstat[1]       # the corrector's (mid-step) rates
-            log.contact_force_x[k] = cstat[2]
-            log.contact_force_y[k] = cstat[3]
+            log.contact_pushes[k] = cstat[0]       # the corrector's (mid-step) rates
+            log.contact_force_x[k] = cstat[1]
+            log.contact_force_y[k] = cstat[2]
             log.max_error[k] = emax
             k += 1
             phase[PHASE_UPDATE] += now_ns() - t4

@@ -27,6 +27,7 @@ Metrics
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 
@@ -104,8 +105,10 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     q = max(len(ke) // 4, 1)
     growth = float(np.mean(ke[-q:]) / np.mean(ke[:q])) if np.mean(ke[:q]) > 0 else float("nan")
     from scipy.spatial import cKDTree
-    closest = min(float(cKDTree(np.column_stack([xs[k], w["y"].values[k]])).query(
-        np.column_stack([xs[k], w["y"].values[k]]), k=2)[0][:, 1].min()) for k in range(xs.shape[0]))
+    closest = math.inf
+    for k in range(xs.shape[0]):
+        pts = np.column_stack([xs[k], w["y"].values[k]])
+        closest = min(closest, float(cKDTree(pts).query(pts, k=2)[0][:, 1].min()))   # [1]: the nearest other
     return {
         "kinetic_energy_growth": (growth, "1", "mean kinetic energy over the window's last quarter / its first quarter"),
         "min_pair_distance_over_d": (closest / d, "1", "smallest fluid-fluid distance over the window / spacing"),

@@ -31,6 +31,8 @@ BUILTIN = {
 OPTIONAL = {
     "pysph-wcsph": ("sphbench.solvers.pysph_adapter.backend:PySPHWCSPH",
                     "sphbench.solvers.pysph_adapter.backend:pysph_python"),
+    "pysph-sisph": ("sphbench.solvers.pysph_adapter.backend:PySPHSISPH",
+                    "sphbench.solvers.pysph_adapter.backend:pysph_python"),
 }
 
 

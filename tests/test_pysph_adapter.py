@@ -1,4 +1,4 @@
-"""The PySPH adapter (``pysph-wcsph``): refused cleanly without its environment; a crashing or
+"""The PySPH adapter (``pysph-wcsph``, ``pysph-sisph``): refused cleanly without its environment; a crashing or
 interrupted PySPH process keeps what it dumped and says what happened; and, where the
 environment exists (``make pysph``), a real run returns frames in the scene's order."""
 from __future__ import annotations
@@ -29,27 +29,34 @@ def _scene():
     return build_scene(run, {})
 
 
-def test_without_its_environment_the_backend_is_unavailable_and_says_how_to_build_it(tmp_path, monkeypatch, capsys):
+SCHEMES = [adapter.PySPHWCSPH, adapter.PySPHSISPH]
+
+
+@pytest.mark.parametrize("name", ["pysph-wcsph", "pysph-sisph"])
+def test_without_its_environment_the_backend_is_unavailable_and_says_how_to_build_it(name, tmp_path, monkeypatch,
+                                                                                      capsys):
     monkeypatch.setenv("SPHBENCH_PYSPH_PYTHON", str(tmp_path / "nowhere" / "python"))
-    assert "pysph-wcsph" not in registry.available()              # not in the matrix
+    assert name not in registry.available()              # not in the matrix
     with pytest.raises(BackendError, match="make pysph"):
-        registry.get("pysph-wcsph")
+        registry.get(name)
     from sphbench import cli
 
     assert cli.main(["backends"]) == 0
-    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("pysph-wcsph"))
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith(name))
     assert "unavailable" in line and "make pysph" in line
 
 
-def test_a_crashing_pysph_process_is_a_typed_blow_up(tmp_path, monkeypatch):
+@pytest.mark.parametrize("cls", SCHEMES)
+def test_a_crashing_pysph_process_is_a_typed_blow_up(cls, tmp_path, monkeypatch):
     monkeypatch.setenv("SPHBENCH_PYSPH_PYTHON", str(_fake_python(tmp_path, "kill -SEGV $$")))
     with pytest.raises(SimulationBlowUp) as info:
-        adapter.PySPHWCSPH().run(_scene())
+        cls().run(_scene())
     assert info.value.criterion == "external-crash" and "SIGSEGV" in str(info.value)
     assert info.value.partial is not None and len(info.value.partial.frame_times) == 0
 
 
-def test_an_interrupted_pysph_run_is_stopped_and_keeps_its_frames(tmp_path, monkeypatch):
+@pytest.mark.parametrize("cls", SCHEMES)
+def test_an_interrupted_pysph_run_is_stopped_and_keeps_its_frames(cls, tmp_path, monkeypatch):
     monkeypatch.setenv("SPHBENCH_PYSPH_PYTHON",
                        str(_fake_python(tmp_path, 'while true; do echo "PROGRESS 0.01"; sleep 0.1; done')))
 
@@ -57,14 +64,15 @@ def test_an_interrupted_pysph_run_is_stopped_and_keeps_its_frames(tmp_path, monk
         raise RunInterrupted("test stop", time=t)
 
     with pytest.raises(RunInterrupted) as info:
-        adapter.PySPHWCSPH().run(_scene(), stop)
+        cls().run(_scene(), stop)
     assert info.value.partial is not None
 
 
 @pytest.mark.skipif(adapter.pysph_python() is None, reason="PySPH's environment is not built (make pysph)")
-def test_a_pysph_dam_break_returns_frames_in_the_scenes_order():
+@pytest.mark.parametrize("cls", SCHEMES)
+def test_a_pysph_dam_break_returns_frames_in_the_scenes_order(cls):
     scene = _scene()
-    out = adapter.PySPHWCSPH().run(scene)
+    out = cls().run(scene)
     assert out.frame_times[0] == 0.0 and out.frame_times[-1] == pytest.approx(0.05)
     np.testing.assert_allclose(out.frames["x"][0], scene.position[:, 0])   # sid maps every particle back
     np.testing.assert_allclose(out.frames["y"][0], scene.position[:, 1])
@@ -72,3 +80,6 @@ def test_a_pysph_dam_break_returns_frames_in_the_scenes_order():
     assert out.frames["x"][-1][fluid].max() > scene.position[fluid, 0].max() + scene.spacing   # the column collapses
     assert np.allclose(out.frames["x"][-1][~fluid], scene.position[~fluid, 0])               # walls stay
     assert out.info["steps"] > 0 and out.info["solver_wall_time_s"] > 0
+    if cls is adapter.PySPHSISPH:      # PySPH iterates its pressure Poisson solve at least twice a step
+        assert out.info["mean_correction_iterations"] >= 2
+        assert len(out.diagnostics["correction_iterations"]) == len(out.step_times)

@@ -1,4 +1,5 @@
-"""``pysph-wcsph``: PySPH 1.0b2's weakly compressible scheme as a sphbench backend.
+"""PySPH 1.0b2's schemes as sphbench backends: ``pysph-wcsph`` (weakly compressible) and
+``pysph-sisph`` (incompressible, a projection method).
 
 A solver nobody here wrote, run on the same case files: the proof that the backend contract
 is not made to measure for our own solvers.  PySPH 1.0b2 does not install with current build
@@ -7,20 +8,28 @@ Python named by ``SPHBENCH_PYSPH_PYTHON``), and this adapter runs it in a subpro
 environment (``driver.py``), exchanging the scene and the frames through files:
 
 * the scene's particles become PySPH particle arrays, ``fluid`` and ``wall`` (the scene's wall
-  particles as PySPH's boundary particles: their density by continuity, their pressure by the
-  equation of state), with h = hdx d and PySPH's own defaults where the case says nothing
-  (``hdx`` 1.3, the Wendland quintic kernel, the PEC integrator with its adaptive dt, Tait's
+  particles as PySPH's boundary particles), with h = hdx d and PySPH's own defaults where the
+  case says nothing: the settings of its own dam-break example (``examples/dam_break_2d.py``);
+* ``pysph-wcsph``: the walls' density by continuity and pressure by the equation of state;
+  ``hdx`` 1.3, the Wendland quintic kernel, the PEC integrator with its adaptive dt, Tait's
   equation with gamma = 7, c0 = 10 sqrt(2 g D) for a fluid of depth D, Monaghan's artificial
-  viscosity alpha = 0.1: the settings of its own dam-break example);
+  viscosity alpha = 0.1;
+* ``pysph-sisph`` (Muta, Ramachandran & Negi 2020, arXiv:1908.01762): a pressure Poisson
+  equation by relaxed Jacobi to a relative tolerance of 0.05, p = 0 where rho / rho0 < 0.8
+  (its free surface), the walls' pressure extrapolated from the fluid with the hydrostatic
+  term, the generalised transport velocity, the quintic spline, hdx 1.3, a fixed
+  dt = 0.125 h / sqrt(2 g D), and Monaghan's artificial viscosity alpha = 0.05 with
+  c0 = 10 sqrt(2 g D) (an option; reported in the result as ``artificial_viscosity_m2_s``);
 * the material's kinematic viscosity goes to the scheme's laminar viscosity (``viscosity``);
 * PySPH dumps a file at every output time; the adapter reads them back in the scene's order
   (a particle property ``sid`` carries each particle's scene index).
 
-Declared physics: gravity, viscosity, free_surface (a weakly compressible free surface needs
-no detection: the surface particles' pressure falls to 0 with their density; no
-``is_surface`` frames).  No surface tension, heat or solidification: PySPH has them in other
-schemes, not mapped here.  A PySPH process that dies (a segfault, say) is a blow-up with its
-exit signal and the time of its last dump ("external-crash"), keeping every dumped frame.
+Declared physics: gravity, viscosity, free_surface (neither scheme needs a detection
+module: WCSPH's surface pressure falls to 0 with its density, SISPH's below its density
+cutoff; no ``is_surface`` frames).  No surface tension, heat or solidification: PySPH has
+them in other schemes, not mapped here.  A PySPH process that dies (a segfault, say) is a
+blow-up with its exit signal and the time of its last dump ("external-crash"), keeping every
+dumped frame.
 """
 from __future__ import annotations
 
@@ -60,21 +69,17 @@ def pysph_version(python: Path) -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-class PySPHWCSPH(Backend):
-    name = "pysph-wcsph"
-    description = "PySPH 1.0b2's WCSPH scheme (Tait EOS, PEC, adaptive dt, Monaghan AV), run in its own environment"
+class PySPHBackend(Backend):
+    """What PySPH's schemes share: the environment, the subprocess, the frames.  A scheme
+    adds its options and its ``settings``."""
+    scheme = ""
     supports = frozenset({"gravity", "viscosity", "free_surface"})
-    options = {
+    kernels = ("WendlandQuintic", "CubicSpline", "QuinticSpline")
+    common_options = {
         "hdx": (1.3, "h / d (PySPH's default)"),
-        "kernel": ("WendlandQuintic", "PySPH kernel: 'WendlandQuintic' (its dam-break default) or 'CubicSpline'"),
-        "alpha": (0.1, "Monaghan's artificial viscosity alpha (PySPH's default; 0 = off)"),
-        "beta": (0.0, "Monaghan's artificial viscosity beta"),
-        "gamma": (7.0, "Tait's exponent"),
-        "sound_speed_factor": (10.0, "c0 = this x sqrt(2 |g| D), D the fluid's initial depth along g"),
-        "delta_sph": (False, "PySPH's delta-SPH density diffusion (true/false)"),
-        "delta": (0.1, "its coefficient"),
         "threads": (0, "OpenMP threads (0: the NUMBA_NUM_THREADS of the run, else every core)"),
     }
+    numbers: tuple = (("hdx", 0.5, True),)       # (option, lower bound, strict) checked as numbers
 
     def __init__(self):
         self._python = pysph_python()
@@ -87,24 +92,35 @@ class PySPHWCSPH(Backend):
 
     def resolved_options(self, scene: Scene) -> dict:
         opts = resolve_options(self, scene.backend_options)     # unknown names refused, defaults filled
-        if opts["kernel"] not in ("WendlandQuintic", "CubicSpline"):
-            raise BackendOptionError(f"backend option kernel must be 'WendlandQuintic' or 'CubicSpline', got "
-                                     f"{opts['kernel']!r}")
-        for key, lo, strict in (("hdx", 0.5, True), ("alpha", 0.0, False), ("beta", 0.0, False),
-                                ("gamma", 1.0, False), ("sound_speed_factor", 1.0, True), ("delta", 0.0, False)):
+        if opts["kernel"] not in self.kernels:
+            raise BackendOptionError(f"backend option kernel must be one of {', '.join(map(repr, self.kernels))}, "
+                                     f"got {opts['kernel']!r}")
+        for key, lo, strict in self.numbers:
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
                     or not (v > lo if strict else v >= lo):
                 raise BackendOptionError(f"backend option {key} must be a number {'>' if strict else '>='} {lo:g}, "
                                          f"got {v!r}")
-        if not isinstance(opts["delta_sph"], bool):
-            raise BackendOptionError(f"backend option delta_sph must be true or false, got {opts['delta_sph']!r}")
+        for key in self.flags:
+            if not isinstance(opts[key], bool):
+                raise BackendOptionError(f"backend option {key} must be true or false, got {opts[key]!r}")
         if isinstance(opts["threads"], bool) or not isinstance(opts["threads"], int) or opts["threads"] < 0:
             raise BackendOptionError(f"backend option threads must be a whole number >= 0, got {opts['threads']!r}")
         fluids = {int(m) for m in scene.material[scene.kind == FLUID]}
         if len(fluids) > 1:
             raise BackendOptionError(f"backend '{self.name}' maps one fluid material; the scene has {len(fluids)}")
         return opts
+
+    flags: tuple = ()
+
+    def settings(self, opts: dict, h: float, speed: float) -> dict:
+        """The scheme's settings for the driver (``speed``: sqrt(2 |g| D), or the largest initial speed)."""
+        raise NotImplementedError
+
+    def scheme_info(self, opts: dict, settings: dict, nu: float) -> dict:
+        """What the scheme adds to the result's info."""
+        return {}
+
 
     def resume_refusal(self, scene: Scene) -> str | None:
         return f"backend '{self.name}' cannot resume a run (PySPH restarts from its own files, not mapped)"
@@ -118,15 +134,18 @@ class PySPHWCSPH(Backend):
         g = math.hypot(gx, gy)
         along = scene.position[fluid] @ (np.array([gx, gy]) / g) if g > 0 else np.zeros(int(fluid.sum()))
         depth = float(along.max() - along.min()) if g > 0 else 0.0
-        speed = max(math.sqrt(2.0 * g * depth), float(np.abs(scene.velocity[fluid]).max()), 1e-3)
-        c0 = float(opts["sound_speed_factor"]) * speed
+        # the scale of the sound speed and dt: the free-fall speed over the depth or the largest
+        # initial speed relative to the walls (to the fluid's mean velocity where there are none:
+        # a patch carried along is the same flow, conformance's galilean_invariance)
+        v = scene.velocity[fluid]
+        rel = v - (0.0 if (~fluid).any() else v.mean(axis=0))
+        speed = max(math.sqrt(2.0 * g * depth), float(np.hypot(rel[:, 0], rel[:, 1]).max()) if len(v) else 0.0,
+                    1e-3)
         h = float(opts["hdx"]) * scene.spacing
         nu = mat.kinematic_viscosity if "viscosity" in scene.physics else 0.0
         threads = int(opts["threads"]) or int(os.environ.get("NUMBA_NUM_THREADS", os.cpu_count() or 1))
-        settings = {"hdx": float(opts["hdx"]), "kernel": opts["kernel"], "alpha": float(opts["alpha"]),
-                    "beta": float(opts["beta"]), "gamma": float(opts["gamma"]), "c0": c0,
-                    "delta_sph": bool(opts["delta_sph"]), "delta": float(opts["delta"]), "threads": threads,
-                    "dt": 0.125 * h / c0}
+        settings = {"scheme": self.scheme, "hdx": float(opts["hdx"]), "kernel": opts["kernel"], "threads": threads,
+                    "h": h, **self.settings(opts, h, speed)}
         with tempfile.TemporaryDirectory(prefix="sphbench-pysph-") as tmp:
             tmp = Path(tmp)
             np.savez(tmp / "scene.npz", position=scene.position, velocity=scene.velocity, mass=scene.mass,
@@ -168,6 +187,11 @@ class PySPHWCSPH(Backend):
         steps = int(facts.get("STEPS", "0") or 0)
         n, nf = scene.n_particles, scene.n_fluid
         wall = solve if math.isfinite(solve) else total
+        it = out.diagnostics.get("correction_iterations")
+        if it is not None and len(it):
+            out.info.update({"mean_correction_iterations": float(np.mean(it)),
+                             "max_correction_iterations": int(np.max(it)),
+                             "unconverged_pressure_solves": int(np.sum(out.diagnostics["correction_converged"] == 0))})
         out.info.update({
             "steps": steps,
             "solver_wall_time_s": wall,
@@ -175,10 +199,8 @@ class PySPHWCSPH(Backend):
             "compile_time_s": max(total - wall, 0.0),
             "particle_steps_per_s": n * steps / wall if wall > 0 and steps else float("nan"),
             "fluid_particle_steps_per_s": nf * steps / wall if wall > 0 and steps else float("nan"),
-            "kernel_scale_m": h, "sound_speed_m_s": c0, "pysph_version": self.version, "openmp_threads": threads,
-            "artificial_viscosity_m2_s": float(opts["alpha"]) * h * c0 / 8.0,
-            "artificial_to_physical_viscosity": (float(opts["alpha"]) * h * c0 / 8.0 / nu) if nu > 0 else
-            (float("inf") if opts["alpha"] > 0 else 0.0),
+            "kernel_scale_m": h, "pysph_version": self.version, "openmp_threads": threads,
+            **self.scheme_info(opts, settings, nu),
             **{f"option_{k}": (int(v) if isinstance(v, bool) else v) for k, v in opts.items()},
         })
         if stop is not None:
@@ -205,8 +227,7 @@ class PySPHWCSPH(Backend):
                                    f"(found in its frames)", partial=out, time=t, criterion=criterion, particles=count)
         return out
 
-    @staticmethod
-    def _frames(scene: Scene, folder: Path) -> RunOutput:
+    def _frames(self, scene: Scene, folder: Path) -> RunOutput:
         """The dumps in ``folder`` as frames in the scene's particle order (the driver's
         ``sid``); PySPH writes them with numpy's savez (no h5py in its environment)."""
         names = ("x", "y", "u", "v", "p", "rho")
@@ -231,15 +252,21 @@ class PySPHWCSPH(Backend):
         n = scene.n_particles
         steps = np.zeros((0, 2))
         if (folder / "steps.npy").exists():       # written at the end of a whole run
-            steps = np.load(folder / "steps.npy").reshape(-1, 2)
+            steps = np.load(folder / "steps.npy")
+            steps = steps.reshape(-1, steps.shape[-1] if steps.ndim == 2 else 2)
+        keep = np.ones(len(steps), dtype=bool)
+        if len(steps):   # PySPH may call post_step twice at one time (a step shortened to an output time)
+            keep = np.concatenate([[steps[0, 0] > 0.0], np.diff(steps[:, 0]) > 0.0])
+        steps = steps[keep]
         t_end = steps[:, 0].copy()
-        if len(t_end):   # PySPH may call post_step twice at one time (a step shortened to an output time)
-            t_end = t_end[np.concatenate([[t_end[0] > 0.0], np.diff(t_end) > 0.0])]
         # the step's own dt from the times (after a step PySPH's solver.dt already holds the next one)
-        dt = np.diff(np.concatenate([[0.0], t_end]))
+        diagnostics = {"dt": np.diff(np.concatenate([[0.0], t_end]))}
+        if steps.shape[1] >= 4:   # the pressure solve's iterations and its figure (< 0: not converged)
+            diagnostics["correction_iterations"] = steps[:, 2]
+            diagnostics["correction_converged"] = (steps[:, 3] >= 0.0).astype(float)
         return RunOutput(frame_times=np.array(times),
                          frames={k: np.array(v) if v else np.zeros((0, n)) for k, v in frames.items()},
-                         step_times=t_end, diagnostics={"dt": dt})
+                         step_times=t_end, diagnostics=diagnostics)
 
     @staticmethod
     def _broken(scene: Scene, out: RunOutput):
@@ -256,3 +283,79 @@ class PySPHWCSPH(Backend):
             if outside.any():
                 return "left-domain", float(t), int(outside.sum())
         return None
+
+
+class PySPHWCSPH(PySPHBackend):
+    name = "pysph-wcsph"
+    scheme = "wcsph"
+    description = "PySPH 1.0b2's WCSPH scheme (Tait EOS, PEC, adaptive dt, Monaghan AV), run in its own environment"
+    kernels = ("WendlandQuintic", "CubicSpline")
+    options = {
+        "hdx": PySPHBackend.common_options["hdx"],
+        "kernel": ("WendlandQuintic", "PySPH kernel: 'WendlandQuintic' (its dam-break default) or 'CubicSpline'"),
+        "alpha": (0.1, "Monaghan's artificial viscosity alpha (PySPH's default; 0 = off)"),
+        "beta": (0.0, "Monaghan's artificial viscosity beta"),
+        "gamma": (7.0, "Tait's exponent"),
+        "sound_speed_factor": (10.0, "c0 = this x sqrt(2 |g| D), D the fluid's initial depth along g"),
+        "delta_sph": (False, "PySPH's delta-SPH density diffusion (true/false)"),
+        "delta": (0.1, "its coefficient"),
+        "threads": PySPHBackend.common_options["threads"],
+    }
+    numbers = (("hdx", 0.5, True), ("alpha", 0.0, False), ("beta", 0.0, False), ("gamma", 1.0, False),
+               ("sound_speed_factor", 1.0, True), ("delta", 0.0, False))
+    flags = ("delta_sph",)
+
+    def settings(self, opts, h, speed):
+        c0 = float(opts["sound_speed_factor"]) * speed
+        return {"alpha": float(opts["alpha"]), "beta": float(opts["beta"]), "gamma": float(opts["gamma"]),
+                "c0": c0, "delta_sph": bool(opts["delta_sph"]), "delta": float(opts["delta"]),
+                "dt": 0.125 * h / c0}
+
+    def scheme_info(self, opts, settings, nu):
+        h, c0 = settings["h"], settings["c0"]
+        av = float(opts["alpha"]) * h * c0 / 8.0
+        return {"sound_speed_m_s": c0, "artificial_viscosity_m2_s": av,
+                "artificial_to_physical_viscosity": (av / nu) if nu > 0 else (float("inf") if av > 0 else 0.0)}
+
+
+class PySPHSISPH(PySPHBackend):
+    name = "pysph-sisph"
+    scheme = "sisph"
+    description = ("PySPH 1.0b2's simple iterative incompressible SPH (Muta, Ramachandran & Negi 2020: a "
+                   "projection method, its pressure Poisson equation by relaxed Jacobi, p = 0 where "
+                   "rho / rho0 < 0.8), run in its own environment")
+    options = {
+        "hdx": PySPHBackend.common_options["hdx"],
+        "kernel": ("QuinticSpline", "PySPH kernel: 'QuinticSpline' (its SISPH default), 'WendlandQuintic' or "
+                                    "'CubicSpline'"),
+        "tolerance": (0.05, "the PPE solve stops when the mean change of p over the mean |p| is below this "
+                            "(PySPH's default)"),
+        "max_iterations": (1000, "the PPE solve's iteration limit (PySPH's default)"),
+        "alpha": (0.05, "Monaghan's artificial viscosity alpha with c0 (PySPH's dam-break example; 0 = off)"),
+        "sound_speed_factor": (10.0, "c0 = this x sqrt(2 |g| D) for the artificial viscosity and GTVF's "
+                                     "background pressure rho0 c0^2 (no equation of state)"),
+        "gtvf": (True, "the generalised transport velocity of Zhang, Hu & Adams 2017 (PySPH's example: on)"),
+        "dt_factor": (0.125, "dt = this x h / sqrt(2 |g| D), fixed (PySPH's dam-break example)"),
+        "threads": PySPHBackend.common_options["threads"],
+    }
+    numbers = (("hdx", 0.5, True), ("tolerance", 0.0, True), ("max_iterations", 1.0, False),
+               ("alpha", 0.0, False), ("sound_speed_factor", 1.0, True), ("dt_factor", 0.0, True))
+    flags = ("gtvf",)
+
+    def resolved_options(self, scene):
+        opts = super().resolved_options(scene)
+        if opts["max_iterations"] != int(opts["max_iterations"]):
+            raise BackendOptionError(f"backend option max_iterations must be a whole number >= 1, got "
+                                     f"{opts['max_iterations']!r}")
+        return opts
+
+    def settings(self, opts, h, speed):
+        return {"tolerance": float(opts["tolerance"]), "max_iterations": int(opts["max_iterations"]),
+                "alpha": float(opts["alpha"]), "c0": float(opts["sound_speed_factor"]) * speed,
+                "gtvf": bool(opts["gtvf"]), "dt": float(opts["dt_factor"]) * h / speed}
+
+    def scheme_info(self, opts, settings, nu):
+        h, c0 = settings["h"], settings["c0"]
+        av = float(opts["alpha"]) * h * c0 / 8.0
+        return {"artificial_viscosity_m2_s": av,
+                "artificial_to_physical_viscosity": (av / nu) if nu > 0 else (float("inf") if av > 0 else 0.0)}

@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test benchmarks benchmarks-quick benchmarks-full gate perf hostile install clean clean-cache pysph
+.PHONY: run test compile benchmarks benchmarks-quick benchmarks-full gate perf hostile install clean clean-cache pysph
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,11 +15,18 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# numba's cache of every step-loop family, compiled in parallel processes.
+compile: $(STAMP)
+	$(BIN)/sphbench compile
+
 # The default case: the hydrostatic tank at 40 particles across the depth.
 run: $(STAMP)
 	$(BIN)/sphbench run hydrostatic
 
+# `sphbench compile` first: numba compiles each step-loop family once, all cores at once
+# (otherwise the tests compile them one after the other, and two matrix workers the same twice).
 test: $(STAMP)
+	$(BIN)/sphbench compile
 	$(BIN)/python -m pytest -q
 	$(BIN)/sphbench bench --quick
 	$(BIN)/sphbench gate --quick
@@ -30,6 +37,7 @@ test: $(STAMP)
 # reports/index.html and reports/report.md.  Results already computed are reused (content-addressed).
 # SPHBENCH_SCHEDULER=tcp://HOST:PORT runs the same matrix on an existing Dask cluster.
 benchmarks: $(STAMP)
+	$(BIN)/sphbench compile
 	$(BIN)/sphbench stability
 	$(BIN)/sphbench bench
 

@@ -5,19 +5,29 @@ built-in backends (``isph_numba``, ...).
 Numba caches compiled functions on disk (``cache=True``) but only checks the
 source file of the function itself, not the files of the functions it calls;
 an edit to a shared kernel would then silently run stale machine code.  So the
-cache directory is keyed by a hash of every source file of this package: any
-edit gives a fresh cache.  Set ``SPHBENCH_NUMBA_CACHE`` to move the cache root
+cache directory is keyed by a hash of every source file of this package that
+numba compiles or that compiled code reads (``NOT_COMPILED`` lists the rest: the
+registry, the conformance kit, the PySPH adapter, whose edits leave the cache as
+it was): any edit to those gives a fresh cache.  Set ``SPHBENCH_NUMBA_CACHE`` to move the cache root
 (default ``~/.cache/sphbench/numba``).
 """
+from __future__ import annotations
+
 import hashlib
 import os
 from pathlib import Path
 
 
-def _source_hash() -> str:
+#: parts of this package with no numba code, never imported by numba code
+NOT_COMPILED = ("registry.py", "conformance", "pysph_adapter")
+
+
+def _source_hash(root: Path | None = None) -> str:
     h = hashlib.sha256()
-    root = Path(__file__).parent
+    root = root or Path(__file__).parent
     for path in sorted(root.rglob("*.py")):
+        if path.relative_to(root).parts[0] in NOT_COMPILED:
+            continue
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]

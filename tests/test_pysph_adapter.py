@@ -83,3 +83,23 @@ def test_a_pysph_dam_break_returns_frames_in_the_scenes_order(cls):
     if cls is adapter.PySPHSISPH:      # PySPH iterates its pressure Poisson solve at least twice a step
         assert out.info["mean_correction_iterations"] >= 2
         assert len(out.diagnostics["correction_iterations"]) == len(out.step_times)
+
+
+def _dump(path, x, y):
+    arrays = {"x": np.asarray(x, float), "y": np.asarray(y, float), "u": np.zeros(len(x)), "v": np.zeros(len(x))}
+    np.savez(path, particles=np.array({"fluid": {"arrays": arrays}}, dtype=object),
+             solver_data=np.array({"t": 0.0}, dtype=object))
+
+
+def test_a_dump_with_a_particle_outside_the_domain_stops_the_watch(tmp_path):
+    """PySPH runs on after a particle has flown off (once for 400 s, until its neighbour search
+    gave up); the adapter's watch reads its last complete dump while it runs."""
+    scene = _scene()
+    xmin, xmax, ymin, ymax = scene.bounds
+    watch = adapter._DumpWatch(scene, tmp_path, every=0.0)
+    _dump(tmp_path / "scene_0.npz", [0.5 * (xmin + xmax)], [0.5 * (ymin + ymax)])
+    assert not watch.broken()                                  # one dump only: it may be half written
+    _dump(tmp_path / "scene_10.npz", [xmax + 1.0], [0.0])      # the newest: not read yet
+    assert not watch.broken()                                  # scene_0 is inside
+    _dump(tmp_path / "scene_20.npz", [0.0], [0.0])
+    assert watch.broken()                                      # scene_10 had one outside

@@ -11,6 +11,7 @@
   sphbench gate [--quick|--full] [--bless]   latest results against gates and baselines
   sphbench check BACKEND       run the backend conformance kit (one line per check)
   sphbench perf [--quick] [--against REV]   the performance benchmark (reports/perf/)
+  sphbench compile             fill numba's cache for every case, one process per loop family
 
 Errors in the input (a malformed case, an unknown backend, unsupported
 physics, a bad option) print one line naming the file and key and exit 2; a
@@ -231,6 +232,13 @@ def cmd_perf(args) -> int:
     return 0
 
 
+def cmd_compile(args) -> int:
+    from .compile_cache import compile_all
+
+    compile_all(case_names(), processes=args.processes)
+    return 0
+
+
 def cmd_stability(args) -> int:
     from .stability import STABILITY_DIR, run_study, stability_map, write_report
 
@@ -325,6 +333,9 @@ def main(argv: list[str] | None = None) -> int:
     st.add_argument("--runs-dir", default=None, help="results folder (default reports/runs)")
     st.add_argument("--reports-dir", default=None, help="where the study's report goes (default reports/stability)")
     st.set_defaults(func=cmd_stability)
+    cc = sub.add_parser("compile", help="fill numba's cache for every case (one process per loop family)")
+    cc.add_argument("--processes", type=int, default=None, help="processes (default: the cores)")
+    cc.set_defaults(func=cmd_compile)
     ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
     ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")
     ck.add_argument("--only", action="append", default=[], metavar="CHECK", help="run only this check (repeatable)")

@@ -107,6 +107,35 @@ def _snapshot_times(case, ds: xr.Dataset) -> list[float]:
     return [float(t[int(round(k * (len(t) - 1) / 3))]) for k in range(4)]
 
 
+def time_to_error(rows: list[dict], metric: str) -> pd.DataFrame | None:
+    """Wall time to reach each error: for every error level that some finished run reached
+    (its ``metric``, rounded to 3 significant figures), the wall time of each backend's
+    cheapest finished run at or below it ('-' where none is); None with fewer than two runs."""
+    ok = [r for r in rows if r["status"] == "ok" and math.isfinite(r.get(metric, math.nan))
+          and math.isfinite(r.get("wall_time_s", math.nan))]
+    if len(ok) < 2:
+        return None
+    levels = sorted({float(f"{abs(r[metric]):.3g}") for r in ok}, reverse=True)
+    labels = sorted({r["label"] for r in ok})
+    table = []
+    for level in levels:
+        row = {metric: level}
+        for label in labels:
+            times = [r["wall_time_s"] for r in ok if r["label"] == label and float(f"{abs(r[metric]):.3g}") <= level]
+            row[label] = f"{min(times):.3g} s" if times else "-"
+        table.append(row)
+    return pd.DataFrame(table)
+
+
+def _time_to_error_blocks(case, rows: list[dict]) -> list[tuple]:
+    table = time_to_error(rows, case.primary_metric) if case.primary_metric else None
+    if table is None:
+        return []
+    return [("p", f"Wall time to reach each {case.primary_metric} (|value| at or below the level; each backend's "
+                  "cheapest finished run; wall time without compilation, on the machine of each run):"),
+            ("table", table)]
+
+
 def case_figures(case, results: list[xr.Dataset], rows: list[dict], out_dir: Path) -> list[tuple[Path, str]]:
     """Every figure of one case: its reference's (registry), speed against error,
     convergence, and a snapshot of the finest run of each backend."""
@@ -151,6 +180,7 @@ def write_case_report(case_name: str, runs_dir: Path = RUNS_DIR, out_dir: Path |
     df.to_csv(out / "summary.csv", index=False)
     figs = case_figures(load_case(case_name), results, rows, out)
     blocks = [("h1", f"{case_name}: results"), ("table", df)]
+    blocks += _time_to_error_blocks(load_case(case_name), rows)
     blocks += [("figure", p.name, c) for p, c in figs]
     (out / "summary.md").write_text(to_markdown(blocks))
     return out
@@ -280,6 +310,7 @@ def write_report(cases: list[str] | None = None, runs_dir: Path = RUNS_DIR, out_
         metrics = [m for m in dict.fromkeys(k for ds in results for k in metric_names(ds))]
         blocks.append(("table", _table(rows, ["label", "run", "status", "gates", *metrics])))
         if case is not None:
+            blocks += _time_to_error_blocks(case, rows)
             for path, caption in case_figures(case, results, rows, fig_dir / name):
                 blocks.append(("figure", _rel(path, out), caption))
         blocks.append(("links", [(Path(r["path"]).name, _rel(Path(r["path"]), out)) for r in rows if r["path"]]))

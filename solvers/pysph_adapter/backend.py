@@ -69,6 +69,38 @@ def pysph_version(python: Path) -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
+class _DumpWatch:
+    """Looks at PySPH's newest complete dump (the one before the newest: the newest may be
+    half written) at most every few seconds while it runs: True once a fluid particle in it
+    is non-finite or outside the scene's bounds."""
+
+    def __init__(self, scene: Scene, folder: Path, every: float = 5.0):
+        self.bounds, self.folder, self.every = scene.bounds, folder, every
+        self.seen: Path | None = None
+        self.last = time.perf_counter()
+
+    def broken(self) -> bool:
+        now = time.perf_counter()
+        if now - self.last < self.every:
+            return False
+        self.last = now
+        files = sorted(self.folder.glob("scene_*.npz"), key=lambda p: int(p.stem.rsplit("_", 1)[-1])) \
+            if self.folder.exists() else []
+        if len(files) < 2 or files[-2] == self.seen:
+            return False
+        self.seen = files[-2]
+        try:
+            with np.load(self.seen, allow_pickle=True) as data:
+                fluid = data["particles"].item()["fluid"]["arrays"]
+        except Exception:  # noqa: BLE001 -- unreadable now: the frames are read again at the end
+            return False
+        x, y, u, v = (np.asarray(fluid[k]) for k in ("x", "y", "u", "v"))
+        xmin, xmax, ymin, ymax = self.bounds
+        ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(u) & np.isfinite(v) \
+            & (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
+        return not bool(ok.all())
+
+
 class PySPHBackend(Backend):
     """What PySPH's schemes share: the environment, the subprocess, the frames.  A scheme
     adds its options and its ``settings``."""
@@ -159,17 +191,23 @@ class PySPHBackend(Backend):
                                     start_new_session=True)
             facts: dict = {}
             stop = None
+            escaped = False
+            watch = _DumpWatch(scene, tmp / "out")
             log_tail: list[str] = []
             try:
                 for line in proc.stdout:
                     word, _, rest = line.strip().partition(" ")
-                    if word in ("PARTICLES", "SOLVE", "STEPS"):
+                    if word in ("PARTICLES", "SETUP", "SOLVE", "STEPS"):
                         facts[word] = rest
+                        if word == "SETUP":
+                            facts["solve_start"] = time.perf_counter()
                     elif word == "PROGRESS":
-                        if "first_step" not in facts:
-                            facts["first_step"] = time.perf_counter()
                         stop = stop_requested(progress, float(rest), scene.end_time, "pysph")
                         if stop is not None:
+                            os.killpg(proc.pid, signal.SIGTERM)
+                            break
+                        if watch.broken():   # PySPH does not stop a run whose particles fly off: we do
+                            escaped = True
                             os.killpg(proc.pid, signal.SIGTERM)
                             break
                     else:
@@ -181,12 +219,17 @@ class PySPHBackend(Backend):
                     proc.wait()
                 raise
             err = proc.stderr.read() if proc.stderr else ""
-            total = time.perf_counter() - t_start
+            t_end = time.perf_counter()
             out = self._frames(scene, tmp / "out")
+            total = time.perf_counter() - t_start
+        setup = float(facts.get("SETUP", "nan"))
         solve = float(facts.get("SOLVE", "nan"))
-        steps = int(facts.get("STEPS", "0") or 0)
+        if not math.isfinite(solve):     # died or stopped: from the end of its set-up to its end
+            solve = t_end - facts["solve_start"] if "solve_start" in facts else 0.0
+        setup = setup if math.isfinite(setup) else max(total - solve, 0.0)
+        steps = int(facts["STEPS"]) if facts.get("STEPS") else len(out.step_times)
         n, nf = scene.n_particles, scene.n_fluid
-        wall = solve if math.isfinite(solve) else total
+        wall = solve
         it = out.diagnostics.get("correction_iterations")
         if it is not None and len(it):
             out.info.update({"mean_correction_iterations": float(np.mean(it)),
@@ -196,7 +239,9 @@ class PySPHBackend(Backend):
             "steps": steps,
             "solver_wall_time_s": wall,
             # PySPH generates and compiles its kernels in set-up: a phase of its own, never wall time
-            "compile_time_s": max(total - wall, 0.0),
+            "compile_time_s": setup,
+            # the rest of the adapter's time: PySPH's process start and imports, the scene and dump files
+            "pysph_exchange_s": max(total - setup - wall, 0.0),
             "particle_steps_per_s": n * steps / wall if wall > 0 and steps else float("nan"),
             "fluid_particle_steps_per_s": nf * steps / wall if wall > 0 and steps else float("nan"),
             "kernel_scale_m": h, "pysph_version": self.version, "openmp_threads": threads,
@@ -205,14 +250,6 @@ class PySPHBackend(Backend):
         })
         if stop is not None:
             raise stop.with_partial(out)
-        if proc.returncode != 0:
-            sig = -proc.returncode if proc.returncode < 0 else None
-            last = float(out.frame_times[-1]) if len(out.frame_times) else 0.0
-            why = (f"killed by signal {signal.Signals(sig).name}" if sig else f"exit status {proc.returncode}")
-            detail = (err.strip().splitlines() or log_tail or [""])[-1][:300]
-            raise SimulationBlowUp(f"{self.name}: the PySPH process died ({why}) after its dump at t = {last:.6g} s"
-                                   + (f": {detail}" if detail else ""), partial=out, time=last,
-                                   criterion="external-crash")
         bad = self._broken(scene, out)
         if bad is not None:
             # PySPH does not stop there: keep the frames up to the one that showed it, as any backend would
@@ -224,7 +261,16 @@ class PySPHBackend(Backend):
             out.step_times = out.step_times[steps]
             out.diagnostics = {k: v[steps] for k, v in out.diagnostics.items()}
             raise SimulationBlowUp(f"{self.name}: {count} fluid particles {criterion} at t = {t:.6g} s "
-                                   f"(found in its frames)", partial=out, time=t, criterion=criterion, particles=count)
+                                   f"(found in its frames{'; the PySPH process stopped there' if escaped else ''})",
+                                   partial=out, time=t, criterion=criterion, particles=count)
+        if proc.returncode != 0:
+            sig = -proc.returncode if proc.returncode < 0 else None
+            last = float(out.frame_times[-1]) if len(out.frame_times) else 0.0
+            why = (f"killed by signal {signal.Signals(sig).name}" if sig else f"exit status {proc.returncode}")
+            detail = (err.strip().splitlines() or log_tail or [""])[-1][:300]
+            raise SimulationBlowUp(f"{self.name}: the PySPH process died ({why}) after its dump at t = {last:.6g} s"
+                                   + (f": {detail}" if detail else ""), partial=out, time=last,
+                                   criterion="external-crash")
         return out
 
     def _frames(self, scene: Scene, folder: Path) -> RunOutput:
@@ -251,9 +297,12 @@ class PySPHBackend(Backend):
                 frames[k].append(full[k])
         n = scene.n_particles
         steps = np.zeros((0, 2))
-        if (folder / "steps.npy").exists():       # written at the end of a whole run
-            steps = np.load(folder / "steps.npy")
-            steps = steps.reshape(-1, steps.shape[-1] if steps.ndim == 2 else 2)
+        if (folder / "steps.bin").exists():       # a row per step, written as each step ends
+            raw = np.fromfile(folder / "steps.bin", dtype=np.float64)
+            if len(raw):
+                columns = int(raw[0])
+                rows = (len(raw) - 1) // columns
+                steps = raw[1:1 + rows * columns].reshape(rows, columns)
         keep = np.ones(len(steps), dtype=bool)
         if len(steps):   # PySPH may call post_step twice at one time (a step shortened to an output time)
             keep = np.concatenate([[steps[0, 0] > 0.0], np.diff(steps[:, 0]) > 0.0])

@@ -8,13 +8,16 @@ PySPH only.
 velocity, mass, kind: 0 fluid, 1 wall), the fluid's rho0 and nu, gravity, the spacing, the end
 and output times and the scheme's settings (a JSON string, ``scheme`` among them).  PySPH dumps
 a file at every output time into OUTDIR; the backend reads them back.  On stdout: ``PARTICLES
-nf nw``, ``PROGRESS t`` now and then, ``SOLVE s`` (solver seconds, set-up and code generation
-excluded) and ``STEPS n`` at the end, with OUTDIR/steps.npy: one row per step, (t, dt) and,
-for SISPH, the pressure Poisson iterations of the step and -1 where the solve stopped at its
-iteration limit (else 0).
+nf nw``, ``SETUP s`` (PySPH's code generation and compilation), ``PROGRESS t`` now and
+then, ``SOLVE s`` (solver seconds, set-up and code generation
+excluded) and ``STEPS n`` at the end.  OUTDIR/steps.bin (float64: the number of columns, then
+a row per step, written as the step ends, so that a process that dies keeps them): (t, dt)
+and, for SISPH, the pressure Poisson iterations of the step and -1 where the solve stopped at
+its iteration limit (else 0).
 A kill (SIGTERM) leaves the dumps written so far.
 """
 import json
+import os
 import sys
 import time
 
@@ -86,22 +89,26 @@ def main(scene_path, outdir):
         def post_step(self, solver):
             if sisph:     # PySPH's PPE solve keeps its iteration count on the fluid array
                 n = float(solver.particles[0].iters[0])
-                self._steps.append((solver.t, solver.dt, n, -1.0 if n >= cfg["max_iterations"] else 0.0))
+                row = (solver.t, solver.dt, n, -1.0 if n >= cfg["max_iterations"] else 0.0)
             else:
-                self._steps.append((solver.t, solver.dt))
+                row = (solver.t, solver.dt)
+            self._steps.write(np.array(row, dtype=np.float64).tobytes())   # unbuffered: kept if the process dies
             now = time.perf_counter()
             if now - self._shown > 2.0:
                 self._shown = now
                 say("PROGRESS", solver.t)
 
     app = Scene(fname="scene", output_dir=outdir)
-    app._shown, app._steps = 0.0, []
+    columns = 4 if sisph else 2
+    os.makedirs(outdir, exist_ok=True)
+    app._shown, app._steps = 0.0, open(f"{outdir}/steps.bin", "ab", buffering=0)
+    app._steps.write(np.array([columns], dtype=np.float64).tobytes())
+    t0 = time.perf_counter()
     app.setup(["--quiet"] + (["--openmp"] if cfg["threads"] > 1 else []))   # code generation and compilation
+    say("SETUP", time.perf_counter() - t0)
     t0 = time.perf_counter()
     app.solve()
     solve = time.perf_counter() - t0
-    columns = 4 if sisph else 2
-    np.save(f"{outdir}/steps.npy", np.array(app._steps, dtype=np.float64).reshape(-1, columns))
     say("SOLVE", solve)
     say("STEPS", app.solver.count)
 

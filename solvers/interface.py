@@ -278,6 +278,9 @@ class Backend:
     description: str = ""
     supports: frozenset[str] = frozenset()
     options: Mapping[str, tuple[object, str]] = {}
+    #: whether the case's ``numerics.dt`` sets (or caps) the backend's time step; the
+    #: stability study's dt sweeps skip a backend that chooses its own (an external solver)
+    follows_case_dt: bool = True
 
     def run(self, scene: Scene, progress: ProgressCallback | None = None) -> RunOutput:  # pragma: no cover
         raise NotImplementedError

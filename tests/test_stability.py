@@ -133,3 +133,15 @@ def test_the_studys_runs_are_told_apart_from_other_experiments():
     assert is_study_run(['numerics.dt="0.5 * (0.1 * spacing / sqrt(g * n2 * a))"'])
     assert is_study_run('["sweep.resolution=[10]", "numerics.dt=\\"16.0 * (x)\\""]')
     assert not is_study_run(["numerics.dt=1e-4"]) and not is_study_run("[]") and not is_study_run("not json")
+
+
+def test_a_backend_that_chooses_its_own_dt_is_not_swept(tmp_path, monkeypatch):
+    """An external solver that takes its own time step (the PySPH adapter) would run the same
+    thing at every factor: the study leaves it out, and runs nothing for it."""
+    from sphbench.solvers.isph_numba.backend import ISPHNumba
+
+    case_file = tmp_path / "tiny_tank.toml"
+    case_file.write_text(TINY.replace("[benchmark]", "[benchmark]\nstability_dt_factors = [1, 4]"))
+    monkeypatch.setattr(ISPHNumba, "follows_case_dt", False)
+    assert run_study([str(case_file)], ["isph-numba"], tmp_path / "runs") == []
+    assert not (tmp_path / "runs").exists()

@@ -145,6 +145,8 @@ def run_study(cases: list[str] | None = None, backends: list[str] | None = None,
                     continue            # the backend lacks a module the case needs: not in its study
                 if st.backends is not None and backend.name not in st.backends:
                     continue
+                if not getattr(backend, "follows_case_dt", True):
+                    continue            # its dt is its own: a dt sweep would run the same thing over
                 points += _sweep(st, backend, study, runs_dir, progress, stream, is_complete, run_one)
     return points
 

@@ -106,6 +106,7 @@ class PySPHBackend(Backend):
     adds its options and its ``settings``."""
     scheme = ""
     supports = frozenset({"gravity", "viscosity", "free_surface"})
+    follows_case_dt = False      # each scheme takes PySPH's own dt rule
     kernels = ("WendlandQuintic", "CubicSpline", "QuinticSpline")
     common_options = {
         "hdx": (1.3, "h / d (PySPH's default)"),

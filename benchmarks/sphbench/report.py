@@ -110,7 +110,8 @@ def _snapshot_times(case, ds: xr.Dataset) -> list[float]:
 def time_to_error(rows: list[dict], metric: str) -> pd.DataFrame | None:
     """Wall time to reach each error: for every error level that some finished run reached
     (its ``metric``, rounded to 3 significant figures), the wall time of each backend's
-    cheapest finished run at or below it ('-' where none is); None with fewer than two runs."""
+    cheapest finished run at or below it ('-' where none is; ' *' where that run fails one of
+    the case's gates); None with fewer than two runs."""
     ok = [r for r in rows if r["status"] == "ok" and math.isfinite(r.get(metric, math.nan))
           and math.isfinite(r.get("wall_time_s", math.nan))]
     if len(ok) < 2:
@@ -121,8 +122,10 @@ def time_to_error(rows: list[dict], metric: str) -> pd.DataFrame | None:
     for level in levels:
         row = {metric: level}
         for label in labels:
-            times = [r["wall_time_s"] for r in ok if r["label"] == label and float(f"{abs(r[metric]):.3g}") <= level]
-            row[label] = f"{min(times):.3g} s" if times else "-"
+            runs = [r for r in ok if r["label"] == label and float(f"{abs(r[metric]):.3g}") <= level]
+            best = min(runs, key=lambda r: r["wall_time_s"]) if runs else None
+            row[label] = "-" if best is None else \
+                f"{best['wall_time_s']:.3g} s" + ("" if str(best.get("gates", "pass")) in ("pass", "-", "") else " *")
         table.append(row)
     return pd.DataFrame(table)
 
@@ -132,7 +135,8 @@ def _time_to_error_blocks(case, rows: list[dict]) -> list[tuple]:
     if table is None:
         return []
     return [("p", f"Wall time to reach each {case.primary_metric} (|value| at or below the level; each backend's "
-                  "cheapest finished run; wall time without compilation, on the machine of each run):"),
+                  "cheapest finished run; wall time without compilation, on the machine of each run; "
+                  "*: that run fails one of the case's gates):"),
             ("table", table)]
 
 

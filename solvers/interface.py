@@ -291,6 +291,12 @@ class Backend:
         the case's fixed ``numerics.dt``; a backend with its own time-step rule says better."""
         return max(int(math.ceil(scene.end_time / float(scene.numerics["dt"]) - 1e-9)), 1)
 
+    def compiled_parts(self, scene: Scene) -> frozenset[str]:
+        """Names of the compiled pieces a run of ``scene`` needs (optional): ``sphbench
+        compile`` does not compile one piece in two processes at once.  The default: one
+        piece per set of physics modules."""
+        return frozenset({f"{self.name}:{'+'.join(sorted(scene.physics))}"})
+
     def resume_refusal(self, scene: Scene) -> str | None:
         """Why this backend cannot continue ``scene`` from a :class:`ResumeState` (None when it
         can).  The default refuses: a backend that honours ``scene.resume`` says so."""

@@ -9,14 +9,17 @@ family first, in parallel processes, uses every core for it, and then every late
 loads the loops from the cache (``~/.cache/sphbench/numba/<source hash>``).
 
 A family is a backend and the set of physics modules of a case's scene; each is compiled by
-running the coarsest point of one such case over its first output interval.  A warm-up is
+running the coarsest point of one such case over its first output interval.  Families that
+share a compiled piece (``Backend.compiled_parts``: isph-numba's capillary step loop serves
+the slope, the drops and the freezing slope) are not started together: the second waits
+for the first and then loads the piece from the cache.  A warm-up is
 not a test: a family that fails is reported and the others go on.
 """
 from __future__ import annotations
 
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 
 #: the backends whose loops numba compiles (external backends cache their own code)
@@ -27,9 +30,9 @@ def _coarsest(case):
     return max(case.runs(), key=lambda r: float(r.numerics["spacing"]))     # the largest spacing
 
 
-def families(case_names: list[str], backends: list[str]) -> list[tuple[str, str, str]]:
-    """(backend, case, physics label) for each backend and distinct physics set, the
-    richest physics first (its loop takes longest to compile)."""
+def families(case_names: list[str], backends: list[str]) -> list[tuple[str, str, str, frozenset]]:
+    """(backend, case, physics label, compiled parts) for each backend and distinct physics
+    set (the parts: ``Backend.compiled_parts``), the families with the most parts first."""
     from .cases import load_case
     from .scene_builder import build_scene
     from sphbench.solvers.interface import BackendError, check_supported
@@ -51,8 +54,16 @@ def families(case_names: list[str], backends: list[str]) -> list[tuple[str, str,
             key = (name, frozenset(scene.physics))
             if key not in seen:
                 seen.add(key)
-                out.append((name, case_name, "+".join(sorted(scene.physics))))
-    return sorted(out, key=lambda f: -len(f[2].split("+")))
+                parts = frozenset(getattr(backend, "compiled_parts", lambda s: {f"{name}:{key}"})(scene))
+                out.append((name, case_name, "+".join(sorted(scene.physics)), parts))
+    return sorted(out, key=lambda f: (-len(f[3]), -len(f[2].split("+"))))
+
+
+def _next(waiting: list, compiling: set, done: set):
+    """The waiting family to start now: none of its parts being compiled elsewhere, the most
+    parts not compiled yet (None if every waiting family shares a part with a running one)."""
+    free = [f for f in waiting if not (f[3] & compiling)]
+    return max(free, key=lambda f: len(f[3] - done), default=None)
 
 
 def _compile_one(backend_name: str, case_name: str) -> tuple[float, float, str]:
@@ -87,22 +98,35 @@ def compile_all(case_names: list[str], backends: list[str] | None = None, proces
         return 0
     n = max(1, min(processes or os.cpu_count() or 1, len(fams)))
     say(f"compile: {len(fams)} loop families on {n} process(es): "
-        + ", ".join(f"{b} [{p}]" for b, _, p in fams))
+        + ", ".join(f"{b} [{p}]" for b, _, p, _ in fams))
     t0 = time.perf_counter()
     failed = 0
     saved = os.environ.get("NUMBA_NUM_THREADS")
     os.environ["NUMBA_NUM_THREADS"] = "1"         # the processes compile; one thread each runs the few steps
     try:
         with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as pool:
-            jobs = {pool.submit(_compile_one, b, c): (b, c, p) for b, c, p in fams}
-            for job in as_completed(jobs):
-                b, c, p = jobs[job]
-                seconds, compiled, error = job.result()
-                if error:
-                    failed += 1
-                    say(f"  {b} [{p}] ({c}): FAILED after {seconds:.1f} s: {error}")
-                else:
-                    say(f"  {b} [{p}] ({c}): {seconds:.1f} s, of which compilation {compiled:.1f} s")
+            waiting, running, compiling, done = list(fams), {}, set(), set()
+            while waiting or running:
+                while waiting and len(running) < n:
+                    fam = _next(waiting, compiling, done)
+                    if fam is None:
+                        if running:
+                            break             # wait for the piece it shares to be compiled
+                        fam = waiting[0]
+                    waiting.remove(fam)
+                    compiling |= fam[3]
+                    running[pool.submit(_compile_one, fam[0], fam[1])] = fam
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for job in finished:
+                    b, c, p, parts = running.pop(job)
+                    compiling -= parts
+                    done |= parts
+                    seconds, compiled, error = job.result()
+                    if error:
+                        failed += 1
+                        say(f"  {b} [{p}] ({c}): FAILED after {seconds:.1f} s: {error}")
+                    else:
+                        say(f"  {b} [{p}] ({c}): {seconds:.1f} s, of which compilation {compiled:.1f} s")
     finally:
         if saved is None:
             os.environ.pop("NUMBA_NUM_THREADS", None)

@@ -149,6 +149,14 @@ class ISPHNumba(Backend):
                 raise BackendOptionError(f"backend option {key} must be true or false, got {opts[key]!r}")
         return opts
 
+    def compiled_parts(self, scene: Scene) -> frozenset[str]:
+        """The step loop with or without the capillary force, the thermal model (or, for a
+        scene that does not move, the static conduction solver alone)."""
+        if "heat_conduction" in scene.physics and thermal.is_static(scene):
+            return frozenset({"isph-numba:static-conduction"})
+        loop = "isph-numba:loop-capillary" if "surface_tension" in scene.physics else "isph-numba:loop"
+        return frozenset({loop} | ({"isph-numba:thermal"} if "heat_conduction" in scene.physics else set()))
+
     def resume_refusal(self, scene: Scene) -> str | None:
         """isph-numba continues a flow from positions, velocities and densities (its pressure,
         surface flags and curvature are recomputed from them every step); a

@@ -207,6 +207,9 @@ class WCSPHNumba(Backend):
                     "or sound_speed")
         return artificial_sound_speed(u, opts["sound_speed_factor"]), u
 
+    def compiled_parts(self, scene: Scene) -> frozenset[str]:
+        return frozenset({"wcsph-numba:loop-capillary" if "surface_tension" in scene.physics else "wcsph-numba:loop"})
+
     def estimated_steps(self, scene: Scene) -> int:
         """The steps of the starting time-step limits, as ``run`` computes its first guess
         (the flow speed adds a little to c0 later; accelerations above gravity are not foreseen)."""

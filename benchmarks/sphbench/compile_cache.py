@@ -71,18 +71,15 @@ def _compile_one(backend_name: str, case_name: str) -> tuple[float, float, str]:
     Returns (seconds, the run's compile_time_s, '' or what went wrong)."""
     t0 = time.perf_counter()
     try:
-        import numpy as np
-
         from sphbench.solvers import registry
 
         from .cases import load_case
+        from .perf_probe import _short
         from .scene_builder import build_scene
 
         case = load_case(case_name)
-        scene = build_scene(_coarsest(case), dict(case.backend_options.get(backend_name, {})))
-        scene.output_times = np.asarray(scene.output_times)[:2]
-        scene.end_time = float(scene.output_times[-1])
-        out = registry.get(backend_name).run(scene)
+        out = registry.get(backend_name).run(_short(build_scene(_coarsest(case),
+                                                                dict(case.backend_options.get(backend_name, {})))))
         return time.perf_counter() - t0, float(out.info.get("compile_time_s", float("nan"))), ""
     except Exception as exc:      # noqa: BLE001 -- a warm-up: say what failed, let the others go on
         return time.perf_counter() - t0, float("nan"), f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}"

@@ -69,6 +69,29 @@ def pysph_version(python: Path) -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
+def _dumps(folder: Path) -> list[Path]:
+    """PySPH's dump files in ``folder``, in the order it wrote them."""
+    return sorted(folder.glob("scene_*.npz"), key=lambda p: int(p.stem.rsplit("_", 1)[-1])) \
+        if folder.exists() else []
+
+
+def _escaped(bounds, x, y, u, v):
+    """(criterion, count) of fluid particles that are non-finite or outside ``bounds``, or None."""
+    finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(u) & np.isfinite(v)
+    if not finite.all():
+        return "non-finite", int((~finite).sum())
+    xmin, xmax, ymin, ymax = bounds
+    outside = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
+    return ("left-domain", int(outside.sum())) if outside.any() else None
+
+
+def _viscosity_info(alpha: float, h: float, c0: float, nu: float) -> dict:
+    """Monaghan's artificial viscosity as a kinematic viscosity, alpha h c0 / 8, and its ratio to the physical one."""
+    av = alpha * h * c0 / 8.0
+    return {"artificial_viscosity_m2_s": av,
+            "artificial_to_physical_viscosity": (av / nu) if nu > 0 else (float("inf") if av > 0 else 0.0)}
+
+
 class _DumpWatch:
     """Looks at PySPH's newest complete dump (the one before the newest: the newest may be
     half written) at most every few seconds while it runs: True once a fluid particle in it
@@ -84,8 +107,7 @@ class _DumpWatch:
         if now - self.last < self.every:
             return False
         self.last = now
-        files = sorted(self.folder.glob("scene_*.npz"), key=lambda p: int(p.stem.rsplit("_", 1)[-1])) \
-            if self.folder.exists() else []
+        files = _dumps(self.folder)
         if len(files) < 2 or files[-2] == self.seen:
             return False
         self.seen = files[-2]
@@ -94,11 +116,7 @@ class _DumpWatch:
                 fluid = data["particles"].item()["fluid"]["arrays"]
         except Exception:  # noqa: BLE001 -- unreadable now: the frames are read again at the end
             return False
-        x, y, u, v = (np.asarray(fluid[k]) for k in ("x", "y", "u", "v"))
-        xmin, xmax, ymin, ymax = self.bounds
-        ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(u) & np.isfinite(v) \
-            & (x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax)
-        return not bool(ok.all())
+        return _escaped(self.bounds, *(np.asarray(fluid[k]) for k in ("x", "y", "u", "v"))) is not None
 
 
 class PySPHBackend(Backend):
@@ -113,6 +131,7 @@ class PySPHBackend(Backend):
         "threads": (0, "OpenMP threads (0: the NUMBA_NUM_THREADS of the run, else every core)"),
     }
     numbers: tuple = (("hdx", 0.5, True),)       # (option, lower bound, strict) checked as numbers
+    flags: tuple = ()                             # options checked as true / false
 
     def __init__(self):
         self._python = pysph_python()
@@ -144,8 +163,6 @@ class PySPHBackend(Backend):
             raise BackendOptionError(f"backend '{self.name}' maps one fluid material; the scene has {len(fluids)}")
         return opts
 
-    flags: tuple = ()
-
     def settings(self, opts: dict, h: float, speed: float) -> dict:
         """The scheme's settings for the driver (``speed``: sqrt(2 |g| D), or the largest initial speed)."""
         raise NotImplementedError
@@ -153,7 +170,6 @@ class PySPHBackend(Backend):
     def scheme_info(self, opts: dict, settings: dict, nu: float) -> dict:
         """What the scheme adds to the result's info."""
         return {}
-
 
     def resume_refusal(self, scene: Scene) -> str | None:
         return f"backend '{self.name}' cannot resume a run (PySPH restarts from its own files, not mapped)"
@@ -279,9 +295,7 @@ class PySPHBackend(Backend):
         ``sid``); PySPH writes them with numpy's savez (no h5py in its environment)."""
         names = ("x", "y", "u", "v", "p", "rho")
         times, frames = [], {k: [] for k in names}
-        files = sorted(folder.glob("scene_*.npz"), key=lambda p: int(p.stem.rsplit("_", 1)[-1])) \
-            if folder.exists() else []
-        for path in files:
+        for path in _dumps(folder):
             try:
                 with np.load(path, allow_pickle=True) as data:
                     solver = data["solver_data"].item()
@@ -322,16 +336,10 @@ class PySPHBackend(Backend):
     def _broken(scene: Scene, out: RunOutput):
         """The first frame with a non-finite or escaped fluid particle: (criterion, t, count)."""
         fluid = scene.kind == FLUID
-        xmin, xmax, ymin, ymax = scene.bounds
         for k, t in enumerate(out.frame_times):
-            x, y = out.frames["x"][k][fluid], out.frames["y"][k][fluid]
-            u, v = out.frames["u"][k][fluid], out.frames["v"][k][fluid]
-            finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(u) & np.isfinite(v)
-            if not finite.all():
-                return "non-finite", float(t), int((~finite).sum())
-            outside = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax)
-            if outside.any():
-                return "left-domain", float(t), int(outside.sum())
+            bad = _escaped(scene.bounds, *(out.frames[q][k][fluid] for q in ("x", "y", "u", "v")))
+            if bad is not None:
+                return bad[0], float(t), bad[1]
         return None
 
 
@@ -362,10 +370,8 @@ class PySPHWCSPH(PySPHBackend):
                 "dt": 0.125 * h / c0}
 
     def scheme_info(self, opts, settings, nu):
-        h, c0 = settings["h"], settings["c0"]
-        av = float(opts["alpha"]) * h * c0 / 8.0
-        return {"sound_speed_m_s": c0, "artificial_viscosity_m2_s": av,
-                "artificial_to_physical_viscosity": (av / nu) if nu > 0 else (float("inf") if av > 0 else 0.0)}
+        return {"sound_speed_m_s": settings["c0"],
+                **_viscosity_info(float(opts["alpha"]), settings["h"], settings["c0"], nu)}
 
 
 class PySPHSISPH(PySPHBackend):
@@ -405,7 +411,4 @@ class PySPHSISPH(PySPHBackend):
                 "gtvf": bool(opts["gtvf"]), "dt": float(opts["dt_factor"]) * h / speed}
 
     def scheme_info(self, opts, settings, nu):
-        h, c0 = settings["h"], settings["c0"]
-        av = float(opts["alpha"]) * h * c0 / 8.0
-        return {"artificial_viscosity_m2_s": av,
-                "artificial_to_physical_viscosity": (av / nu) if nu > 0 else (float("inf") if av > 0 else 0.0)}
+        return _viscosity_info(float(opts["alpha"]), settings["h"], settings["c0"], nu)

@@ -108,3 +108,75 @@ def _front(x, h, threshold):
     if i + 1 >= len(x):
         return float(x[-1])
     return float(x[i] + (h[i] - threshold) / (h[i] - h[i + 1]) * (x[i + 1] - x[i]))
+
+
+#: the stored fronts of the case's four angles (``write_fronts``; read with ``load_fronts``)
+FRONTS_FILE = "thin_film_slope_fronts.csv"
+#: the grids of the stored fronts (cells over the case's 0.6 m plate)
+FRONT_GRIDS = (300, 600, 1200)
+
+
+def write_fronts(path, thetas=(12.7, 19.5, 26.3, 33.1), length=0.05, height=0.010, plate=0.6, nu=98.0e-6,
+                 g=9.8, sigma=20.9e-3, rho=965.0, times=None) -> None:
+    """Solve the slope case's film at each angle, with the hydrostatic term, without and with
+    surface tension, on the grids of ``FRONT_GRIDS``, and write L(t) = x_f - length with a
+    header of provenance (``header_csv``'s format).  Takes a few minutes on one core:
+    ``python -m sphbench.reference_data.thin_film_slope``."""
+    import time
+    from pathlib import Path
+
+    times = np.round(np.arange(0.0, 2.5 + 1e-9, 0.05), 10) if times is None else np.asarray(times)
+    rows = []
+    t0 = time.perf_counter()
+    for theta in thetas:
+        for st in (0.0, sigma):
+            for cells in FRONT_GRIDS:
+                s = solve(length, height, plate, math.radians(theta), nu, g, times, cells=cells,
+                          surface_tension=st, density=rho)
+                rows += [(theta, int(st > 0), cells, float(t), float(f - length)) for t, f in zip(s.t, s.front)]
+    seconds = time.perf_counter() - t0
+    head = [
+        "title: the slope case's lubrication model (thin-film equation with the along-slope hydrostatic term) "
+        "solved from the release: front L(t) = x_f - B",
+        "citation: thin-film equation of a gravity-driven film on an incline (Huppert 1982, Nature 300, 427; "
+        "hydrostatic term as in Oron, Davis & Bankoff 1997, Rev. Mod. Phys. 69, 931)",
+        "provenance: computed by sphbench.reference_data.thin_film_slope.write_fronts (finite volumes, upwind "
+        f"along-slope flux, scipy BDF rtol 1e-6, precursor 1e-4 H, front threshold 10 precursors); {seconds:.0f} s",
+        f"parameters: B = {length} m, H = {height} m, plate = {plate} m, nu = {nu} m2/s, g = {g} m/s2, "
+        f"sigma = {sigma} N/m (surface_tension = 1 rows), rho = {rho} kg/m3",
+        "columns: theta_deg [deg], surface_tension (0/1), cells (over the plate), t [s], L_m [m]",
+        "caveat: lubrication only (no inertia: the flow has Re of about 1; no slump dynamics of the thick block)",
+    ]
+    path = Path(path)
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.writelines(f"# {line}\n" for line in head)
+        fh.write("theta_deg,surface_tension,cells,t,L_m\n")
+        fh.writelines(f"{a:g},{b},{c},{t:.4f},{L:.7e}\n" for a, b, c, t, L in rows)
+    tmp.replace(path)
+
+
+def load_fronts(theta_deg: float, surface_tension: bool = False):
+    """(t [s], {cells: L [m]}, L on the finest grid [m], the grids' spread [m]) of the stored
+    fronts at ``theta_deg`` (one of the case's four angles).  The spread is the largest
+    difference at each time between the finest grid and the two coarser ones: at 2.5 s it is
+    0.2-1.7 mm (under 0.7 % of L; 600 against 1,200 cells: under 0.3 %), without a clean order (the front's threshold crossing moves by
+    a fraction of a cell), so no Richardson extrapolation is made."""
+    from .header_csv import read
+
+    _, df = read(FRONTS_FILE)
+    sel = df[(np.abs(df["theta_deg"] - theta_deg) < 1e-6) & (df["surface_tension"] == int(surface_tension))]
+    if sel.empty:
+        raise KeyError(f"no stored lubrication front at theta = {theta_deg:g} deg")
+    by = {int(c): g.sort_values("t") for c, g in sel.groupby("cells")}
+    t = by[FRONT_GRIDS[-1]]["t"].to_numpy()
+    L = {c: g["L_m"].to_numpy() for c, g in by.items()}
+    finest = L[FRONT_GRIDS[-1]]
+    spread = np.max([np.abs(L[c] - finest) for c in FRONT_GRIDS[:-1]], axis=0)
+    return t, L, finest, spread
+
+
+if __name__ == "__main__":
+    from pathlib import Path as _Path
+
+    write_fronts(_Path(__file__).with_name(FRONTS_FILE))

@@ -32,3 +32,24 @@ def test_the_release_from_the_block_is_slowed_by_the_films_own_pressure_and_conv
         fronts.append(sol.front[-1])
     assert fronts[1] < huppert.front_position(2.5, AREA, NU, THETA, G)
     assert abs(fronts[1] / fronts[0] - 1.0) < 0.005
+
+
+def test_stored_fronts_are_the_solvers_own_and_grid_independent():
+    """The stored fronts (``thin_film_slope_fronts.csv``, drawn in the slope report) are what the
+    solver gives today on the coarsest grid (recomputed here at 19.5 degrees); at every angle,
+    with and without surface tension, the finest two grids agree within 0.3 % of L at 2.5 s
+    (the coarsest is within 0.7 % of the finest), the front never recedes, and a steeper plate
+    carries it further."""
+    sol = film.solve(0.05, 0.01, 0.6, THETA, NU, G, [0.0, 1.0, 2.5], cells=film.FRONT_GRIDS[0])
+    t, L, finest, spread = film.load_fronts(19.5)
+    stored = np.interp(sol.t, t, L[film.FRONT_GRIDS[0]])
+    assert np.allclose(stored, sol.front - 0.05, rtol=1e-5, atol=1e-7)
+    finals = []
+    for theta in (12.7, 19.5, 26.3, 33.1):
+        for tension in (False, True):
+            t, L, finest, spread = film.load_fronts(theta, tension)
+            assert spread[-1] < 0.007 * finest[-1]
+            assert abs(L[film.FRONT_GRIDS[1]][-1] - finest[-1]) < 0.003 * finest[-1]
+            assert np.all(np.diff(finest) >= -1e-9)
+        finals.append(finest[-1])
+    assert np.all(np.diff(finals) > 0)

@@ -1,5 +1,6 @@
-"""Slope (the seed's Figs. 5-7): L(t) at every angle against Huppert (1982), the
-particles at chosen times (y stretched), an animation, and the seed's ordering
+"""Slope (the seed's Figs. 5-7): L(t) at every angle against Huppert (1982) and the
+lubrication model solved from the release (``reference_data.thin_film_slope``'s stored
+fronts), the particles at chosen times (y stretched), an animation, and the seed's ordering
 check (L larger at larger theta at every time after 0.2 s)."""
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from ..plots import save as _save
 from matplotlib.animation import FuncAnimation, PillowWriter
 
 from sphbench.reference_data import huppert_slope as huppert
+from sphbench.reference_data import thin_film_slope
 
 from ..metrics import slope as slope_metrics
 from ..metrics.common import fluid
@@ -72,10 +74,28 @@ def fronts_by_wall_treatment(results: list[tuple[xr.Dataset, object]], path: Pat
     return _save(fig, path)
 
 
+def lubrication_front(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray] | None:
+    """(t, L) of the stored lubrication solution (finest grid, no surface tension) at the
+    run's angle, or None where none is stored or the run's block, gravity or oil differ from it."""
+    theta_deg = _theta_deg(ds)
+    run_params = json.loads(ds.attrs.get("resolved_parameters", "{}")).get("parameters", {})
+    nu = float(json.loads(ds.attrs.get("materials", "[{}]"))[0].get("kinematic_viscosity", float("nan")))
+    same = (abs(run_params.get("H", 0.010) - 0.010) < 1e-12 and abs(run_params.get("B", 0.050) - 0.050) < 1e-12
+            and abs(run_params.get("g", 9.8) - 9.8) < 1e-12 and abs(nu - 98.0e-6) < 1e-12)
+    if not same:
+        return None
+    try:
+        t, _, finest, _ = thin_film_slope.load_fronts(theta_deg)
+    except (KeyError, FileNotFoundError):
+        return None
+    return t, finest
+
+
 def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, title: str = "") -> Path:
     """L(t) = x_f - x_exit of each (dataset, run), one colour per angle, with
-    Huppert's x_N - x_exit dashed (drawn where Huppert's Re < 1 would hold is not
-    marked: the report's table gives the validity numbers)."""
+    Huppert's x_N - x_exit dashed and the lubrication model solved from the release dotted
+    (drawn where Huppert's Re < 1 would hold is not marked: the report's table gives the
+    validity numbers)."""
     fig, ax = plt.subplots(figsize=(6.2, 4.2))
     cmap = plt.get_cmap("plasma")
     results = sorted(results, key=lambda r: (_theta_deg(r[0]), -float(r[0].attrs["spacing_m"])))
@@ -93,6 +113,9 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
         xn = huppert.front_position(tt, s["area"], s["nu"], s["theta"], s["g"])
         if style == "-":
             ax.plot(tt, (xn - s["exit_x"]) * 1e3, "--", color=c, lw=1.0, label=f"Huppert (1982) {th:g} deg")
+            lub = lubrication_front(ds)
+            if lub is not None:
+                ax.plot(lub[0], lub[1] * 1e3, ":", color=c, lw=1.2, label=f"lubrication from the release {th:g} deg")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("L = front - tank exit [mm]")
     ax.set_xlim(left=0)

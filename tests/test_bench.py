@@ -388,7 +388,7 @@ def test_a_no_op_override_gets_a_result_file_of_its_own(case_files):
 
 
 def test_gate_fails_on_a_run_that_blew_up(case_files, tmp_path, capsys):
-    # the paper read literally blows up (README); its partial result is the latest of the point
+    # the paper read literally blows up (docs/reference_backend.md); its partial result is the latest of the point
     # (the variant set in a copy of the case file: a run with --set would not stand for the point)
     literal = tmp_path / "literal" / "tiny_tank.toml"
     literal.parent.mkdir()

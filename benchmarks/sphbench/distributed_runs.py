@@ -11,7 +11,7 @@
   ``NUMBA_NUM_THREADS = cores / workers`` (set when it is spawned) and
   one task at a time.  The default layout, one worker per core with one numba
   thread each, was measured against one worker with every core's threads (see
-  the README, "The benchmark matrix").
+  docs/benchmark_matrix.md).
 * Tasks: one per matrix point.  A worker runs :func:`sphbench.runner.run_one`
   into a scratch folder and sends the netCDF file back as bytes; the client
   writes it (atomically) under ``runs_dir``, so workers need no shared disk.

@@ -12,6 +12,7 @@
   sphbench check BACKEND       run the backend conformance kit (one line per check)
   sphbench perf [--quick] [--against REV]   the performance benchmark (reports/perf/)
   sphbench compile             fill numba's cache for every case, one process per loop family
+  sphbench export RESULT.nc [--format vtu|xdmf] [--out DIR]   the frames as ParaView files
 
 Errors in the input (a malformed case, an unknown backend, unsupported
 physics, a bad option) print one line naming the file and key and exit 2; a
@@ -256,6 +257,18 @@ def cmd_stability(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from .export import ExportError, export
+
+    try:
+        files = export(args.result, args.format, args.out)
+    except ExportError as exc:
+        print(f"sphbench: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    print(f"{args.result}: {len(files)} files in {files[0].parent}; open {files[0]} in ParaView")
+    return 0
+
+
 def cmd_schema(args) -> int:
     from .case_schema import describe
 
@@ -336,6 +349,11 @@ def main(argv: list[str] | None = None) -> int:
     cc = sub.add_parser("compile", help="fill numba's cache for every case (one process per loop family)")
     cc.add_argument("--processes", type=int, default=None, help="processes (default: the cores)")
     cc.set_defaults(func=cmd_compile)
+    ex = sub.add_parser("export", help="a result's frames as ParaView files (VTU series with a .pvd index, or XDMF)")
+    ex.add_argument("result", help="a result file (.nc), e.g. one under reports/runs/")
+    ex.add_argument("--format", default="vtu", choices=["vtu", "xdmf"], help="vtu (default) or xdmf")
+    ex.add_argument("--out", default=None, help="output folder (default reports/export/<result name>/)")
+    ex.set_defaults(func=cmd_export)
     ck = sub.add_parser("check", help="run the backend conformance kit on a backend")
     ck.add_argument("backend", help="an installed backend's name (see `sphbench backends`)")
     ck.add_argument("--only", action="append", default=[], metavar="CHECK", help="run only this check (repeatable)")

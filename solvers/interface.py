@@ -271,7 +271,14 @@ def stop_requested(progress: ProgressCallback | None, t: float, end: float, mess
 
 
 class Backend:
-    """Base class of backends (optional: any object with the same attributes works)."""
+    """Base class of backends (optional: any object with the same attributes works).
+
+    What the harness uses, and nothing else: the attributes ``name``, ``version``,
+    ``description``, ``supports``, ``options`` and ``follows_case_dt``; the methods ``run``
+    (required), ``resolved_options``, ``estimated_steps``, ``compiled_parts`` and
+    ``resume_refusal`` (optional: the defaults below).  The harness reaches the optional ones
+    through :func:`contract`, so a backend that does not derive from this class gets the
+    same defaults."""
 
     name: str = ""
     version: str = "0"
@@ -284,6 +291,13 @@ class Backend:
 
     def run(self, scene: Scene, progress: ProgressCallback | None = None) -> RunOutput:  # pragma: no cover
         raise NotImplementedError
+
+    def resolved_options(self, scene: Scene) -> dict:
+        """The options a run of ``scene`` would use (the defaults, ``scene.backend_options``
+        over them), refusing unknown names and bad values with :class:`BackendOptionError`.
+        The harness calls it before anything runs, so that an option error costs nothing; a
+        backend with values to check overrides it.  The default checks the names only."""
+        return resolve_options(self, scene.backend_options)
 
     def estimated_steps(self, scene: Scene) -> int:
         """Time steps the run of ``scene`` is expected to take (optional): the benchmark
@@ -303,6 +317,17 @@ class Backend:
         return f"backend '{self.name}' cannot resume a run (it does not read Scene.resume)"
 
 
+def contract(backend, method: str):
+    """``backend``'s own ``method`` (one of the optional methods of :class:`Backend`), or the
+    base class's default bound to it when the backend does not define it."""
+    if method not in ("resolved_options", "estimated_steps", "compiled_parts", "resume_refusal"):
+        raise ValueError(f"{method!r} is not an optional method of the backend contract")
+    own = getattr(backend, method, None)
+    if own is not None:
+        return own
+    return getattr(Backend, method).__get__(backend)
+
+
 def check_supported(backend, scene: Scene) -> None:
     """Raise :class:`UnsupportedPhysics` if ``scene`` needs what ``backend`` lacks."""
     missing = sorted(set(scene.physics) - set(backend.supports))
@@ -315,7 +340,7 @@ def check_supported(backend, scene: Scene) -> None:
 
 def resolve_options(backend, given: Mapping[str, object]) -> dict[str, object]:
     """Fill defaults into ``given`` and refuse unknown option names."""
-    allowed = dict(backend.options)
+    allowed = dict(getattr(backend, "options", {}))
     unknown = sorted(set(given) - set(allowed))
     if unknown:
         raise BackendOptionError(

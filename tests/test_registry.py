@@ -257,3 +257,36 @@ def test_cli_run_on_the_dummy_backend(dummy, capsys, tmp_path):
     (path,) = (tmp_path / "runs" / "hydrostatic" / "dummy").iterdir()
     assert f"  result: {path}" in out.splitlines()
     assert dummy.CALLS == ["hydrostatic[resolution=8]"]
+
+
+def test_the_contract_gives_a_duck_typed_backend_the_base_class_defaults():
+    """A backend that does not derive from ``Backend`` gets the optional methods' defaults
+    through ``interface.contract``; its own methods win where it has them."""
+    import pytest
+
+    from sphbench.solvers.interface import Backend, BackendOptionError, contract
+
+    class Duck:
+        name = "duck"
+        options = {"alpha": (1.0, "a number")}
+
+        def run(self, scene, progress=None):  # pragma: no cover
+            raise NotImplementedError
+
+        def estimated_steps(self, scene):
+            return 7
+
+    class Scene:
+        backend_options = {"alpha": 2.0}
+        physics = ("gravity", "viscosity")
+
+    duck = Duck()
+    assert contract(duck, "estimated_steps")(Scene()) == 7
+    assert contract(duck, "resolved_options")(Scene()) == {"alpha": 2.0}
+    assert contract(duck, "compiled_parts")(Scene()) == Backend.compiled_parts(duck, Scene())
+    assert "cannot resume" in contract(duck, "resume_refusal")(Scene())
+    Scene.backend_options = {"beta": 1}
+    with pytest.raises(BackendOptionError, match="unknown option"):
+        contract(duck, "resolved_options")(Scene())
+    with pytest.raises(ValueError):
+        contract(duck, "run")

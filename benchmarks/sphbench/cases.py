@@ -20,13 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from . import case_schema as S
+from . import materials
 from .expressions import RESERVED, ExpressionError, evaluate, names_in
+from .errors import CaseError
+from .errors import suggest
 
 CASES_DIR = Path(__file__).resolve().parent.parent / "cases"
-
-
-class CaseError(ValueError):
-    """A case file (or an override) is malformed; the message says where and why."""
 
 
 def case_names() -> list[str]:
@@ -49,11 +48,6 @@ def find_case(name_or_path: str) -> Path:
 
 # ---------------------------------------------------------------- validation
 
-def _suggest(word: str, allowed) -> str:
-    close = difflib.get_close_matches(word, list(allowed), n=1)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
 class _Checker:
     def __init__(self, file: str):
         self.file = file
@@ -72,7 +66,7 @@ class _Checker:
         for k in table:
             if k not in schema:
                 self.fail(f"{where} key '{k}'",
-                          f"unknown key{_suggest(k, schema)}; allowed: {', '.join(schema)}")
+                          f"unknown key{suggest(k, schema)}; allowed: {', '.join(schema)}")
         for k, spec in schema.items():
             if k in table:
                 self.value(f"{where} {k}", table[k], spec)
@@ -106,7 +100,7 @@ class _Checker:
                 self.fail(where, f"must be a list of strings, got {_short(v)}")
             for x in v:
                 if spec.choices and x not in spec.choices:
-                    self.fail(where, f"unknown entry '{x}'{_suggest(x, spec.choices)}; allowed: {', '.join(spec.choices)}")
+                    self.fail(where, f"unknown entry '{x}'{suggest(x, spec.choices)}; allowed: {', '.join(spec.choices)}")
         elif kind == S.NUMBER_LIST:
             if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
                 self.fail(where, f"must be a list of numbers, got {_short(v)}")
@@ -124,7 +118,7 @@ class _Checker:
                     self.fail(at, f"must be a table {{ set = [...], why = '...' }}, got {_short(variant)}")
                 for key in variant:
                     if key not in S.STABILITY_VARIANT_KEYS:
-                        self.fail(f"{at}.{key}", f"unknown key{_suggest(key, S.STABILITY_VARIANT_KEYS)}; allowed: "
+                        self.fail(f"{at}.{key}", f"unknown key{suggest(key, S.STABILITY_VARIANT_KEYS)}; allowed: "
                                                  f"{', '.join(S.STABILITY_VARIANT_KEYS)}")
                 for key, (kind_, required, doc) in S.STABILITY_VARIANT_KEYS.items():
                     if key not in variant:
@@ -162,7 +156,7 @@ def validate(raw: dict, file: str) -> None:
     c = _Checker(file)
     for k in raw:
         if k not in S.TOP_LEVEL:
-            c.fail(f"top-level key '{k}'", f"unknown section{_suggest(k, S.TOP_LEVEL)}; allowed: {', '.join(S.TOP_LEVEL)}")
+            c.fail(f"top-level key '{k}'", f"unknown section{suggest(k, S.TOP_LEVEL)}; allowed: {', '.join(S.TOP_LEVEL)}")
     for sec in S.REQUIRED_SECTIONS:
         if sec not in raw:
             c.fail(f"[{sec}]", "missing required section")
@@ -199,7 +193,7 @@ def validate(raw: dict, file: str) -> None:
             c.value(f"[geometry] {k}", v, allowed_geo[k])
         else:
             allowed = list(allowed_geo) + list(S.GEOMETRY_ITEMS)
-            c.fail(f"[geometry] key '{k}'", f"unknown key{_suggest(k, allowed)}; allowed: {', '.join(allowed)}")
+            c.fail(f"[geometry] key '{k}'", f"unknown key{suggest(k, allowed)}; allowed: {', '.join(allowed)}")
     if not geo.get("fluid"):
         c.fail("[geometry]", "needs at least one [[geometry.fluid]] block")
     params = raw.get("parameters", {})
@@ -224,7 +218,7 @@ def validate(raw: dict, file: str) -> None:
     for k, v in raw.get("sweep", {}).items():
         if k != "resolution" and k not in params:
             allowed = list(params) + ["resolution"]
-            c.fail(f"[sweep] key '{k}'", f"must name a [parameters] entry or 'resolution'{_suggest(k, allowed)}; "
+            c.fail(f"[sweep] key '{k}'", f"must name a [parameters] entry or 'resolution'{suggest(k, allowed)}; "
                    f"allowed: {', '.join(allowed)}")
         if k == "resolution" and "resolution" not in num:
             c.fail("[sweep] resolution", "needs [numerics] resolution (not spacing)")
@@ -237,7 +231,7 @@ def validate(raw: dict, file: str) -> None:
         for k, values in raw.get("benchmark", {}).get(level, {}).items():
             swept = raw.get("sweep", {})
             if k not in swept:
-                c.fail(f"[benchmark] {level} key '{k}'", f"must name a [sweep] key{_suggest(k, swept)}; "
+                c.fail(f"[benchmark] {level} key '{k}'", f"must name a [sweep] key{suggest(k, swept)}; "
                        f"allowed: {', '.join(swept) or 'none (the case has no [sweep])'}")
             stray = [x for x in values if x not in swept[k]]
             if not values or stray:
@@ -246,7 +240,6 @@ def validate(raw: dict, file: str) -> None:
     backends = raw.get("backend", {})
     if not isinstance(backends, dict) or not all(isinstance(v, dict) for v in backends.values()):
         c.fail("[backend]", "must hold one table per backend, e.g. [backend.isph-numba]")
-    from . import materials
     for i, block in enumerate(geo["fluid"]):
         materials.get(block["material"], where=f"{file}: [[geometry.fluid]] #{i + 1} material: ")
     _validate_thermal(c, raw, geo)
@@ -255,14 +248,14 @@ def validate(raw: dict, file: str) -> None:
         from . import metrics as metric_modules
         if reference not in metric_modules.REFERENCES:
             known = sorted(metric_modules.REFERENCES)
-            c.fail("[case] reference", f"no metric module '{reference}'{_suggest(reference, known)}; "
+            c.fail("[case] reference", f"no metric module '{reference}'{suggest(reference, known)}; "
                    f"known: {', '.join(known)}")
         module = metric_modules.module_for(reference)
         allowed = getattr(module, "PARAMETERS", {})
         choices = getattr(module, "PARAMETER_CHOICES", {})
         for k, v in raw.get("metrics", {}).items():
             if k not in allowed:
-                c.fail(f"[metrics] key '{k}'", f"unknown key for reference '{reference}'{_suggest(k, allowed)}; "
+                c.fail(f"[metrics] key '{k}'", f"unknown key for reference '{reference}'{suggest(k, allowed)}; "
                        f"allowed: {', '.join(allowed) or 'none'}")
             where = f"[metrics] {k}"
             if k in choices and v not in choices[k]:
@@ -278,11 +271,11 @@ def validate(raw: dict, file: str) -> None:
         for i, gate in enumerate(raw.get("gates", [])):
             if gate.get("metric") not in names:
                 c.fail(f"[[gates]] #{i + 1} metric", f"no metric {_short(gate.get('metric'))} for reference "
-                       f"'{reference}'{_suggest(str(gate.get('metric')), sorted(names))}; allowed: {', '.join(sorted(names))}")
+                       f"'{reference}'{suggest(str(gate.get('metric')), sorted(names))}; allowed: {', '.join(sorted(names))}")
         primary = raw.get("benchmark", {}).get("primary_metric")
         if primary is not None and primary not in names:
             c.fail("[benchmark] primary_metric", f"no metric {_short(primary)} for reference '{reference}'"
-                   f"{_suggest(str(primary), sorted(names))}; allowed: {', '.join(sorted(names))}")
+                   f"{suggest(str(primary), sorted(names))}; allowed: {', '.join(sorted(names))}")
     else:
         if raw.get("metrics"):
             c.fail("[metrics]", "needs [case] reference (the metric module that reads it)")
@@ -292,7 +285,6 @@ def validate(raw: dict, file: str) -> None:
 
 def _validate_thermal(c: _Checker, raw: dict, geo: dict) -> None:
     """Thermal keys only with heat on, and then all of them (see case_schema)."""
-    from . import materials
     modules = raw["physics"].get("modules", [])
     heat = "heat_conduction" in modules
     solid = "solidification" in modules
@@ -420,7 +412,7 @@ class Case:
             if k != "resolution" and k not in params:
                 allowed = params + (["resolution"] if "resolution" in self.raw["numerics"] else [])
                 raise CaseError(f"{self.path}: sweep point {k}={v:g}: '{k}' names no [parameters] entry"
-                                f"{_suggest(k, allowed)}; allowed: {', '.join(allowed)}")
+                                f"{suggest(k, allowed)}; allowed: {', '.join(allowed)}")
             sweep[k] = [v]
         keys = list(sweep)
         points = [dict(zip(keys, combo)) for combo in itertools.product(*(sweep[k] for k in keys))] or [{}]

@@ -22,6 +22,9 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 
+from sphbench.solvers.interface import contract
+
+
 #: the backends whose loops numba compiles (external backends cache their own code)
 NUMBA_BACKENDS = ("isph-numba", "wcsph-numba")
 
@@ -54,7 +57,7 @@ def families(case_names: list[str], backends: list[str]) -> list[tuple[str, str,
             key = (name, frozenset(scene.physics))
             if key not in seen:
                 seen.add(key)
-                parts = frozenset(getattr(backend, "compiled_parts", lambda s: {f"{name}:{key}"})(scene))
+                parts = frozenset(contract(backend, "compiled_parts")(scene))
                 out.append((name, case_name, "+".join(sorted(scene.physics)), parts))
     return sorted(out, key=lambda f: (-len(f[3]), -len(f[2].split("+"))))
 

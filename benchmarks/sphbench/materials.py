@@ -7,6 +7,8 @@ from pathlib import Path
 
 from sphbench.solvers.interface import Material
 
+from .errors import CaseError, suggest
+
 LIBRARY = Path(__file__).resolve().parent.parent / "materials.toml"
 _FIELDS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
@@ -25,6 +27,5 @@ def load_library(path: Path = LIBRARY) -> dict[str, Material]:
 def get(name: str, where: str = "") -> Material:
     lib = load_library()
     if name not in lib:
-        from .cases import CaseError, _suggest
-        raise CaseError(f"{where}unknown material '{name}'{_suggest(name, lib)}; the library ({LIBRARY.name}) has: {', '.join(sorted(lib))}")
+        raise CaseError(f"{where}unknown material '{name}'{suggest(name, lib)}; the library ({LIBRARY.name}) has: {', '.join(sorted(lib))}")
     return lib[name]

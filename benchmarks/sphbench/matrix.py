@@ -17,10 +17,11 @@ with the reason, and the report shows it.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from sphbench.solvers import registry
+from sphbench.solvers.interface import contract
+
 from .cases import Case, RunSpec, case_names, load_case
 
 LEVELS = ("quick", "default", "full")
@@ -49,10 +50,7 @@ class MatrixPoint:
 
         backend = registry.get(self.backend)
         scene = build_scene(self.run, dict(self.run.case.backend_options.get(backend.name, {})))
-        steps = getattr(backend, "estimated_steps", None)     # optional for third-party backends
-        if steps is None:
-            return scene.n_particles * max(int(math.ceil(self.run.time["end"] / self.run.numerics["dt"] - 1e-9)), 1)
-        return scene.n_particles * int(steps(scene))
+        return scene.n_particles * int(contract(backend, "estimated_steps")(scene))
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from pathlib import Path
 import xarray as xr
 
 from sphbench.solvers import registry
-from sphbench.solvers.interface import (BackendOptionError, RunInterrupted, RunOutput, SimulationBlowUp,
+from sphbench.solvers.interface import (BackendOptionError, contract, RunInterrupted, RunOutput, SimulationBlowUp,
                                         check_supported)
 
 from . import metrics as metric_modules
@@ -179,15 +179,13 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
     options = dict(run.case.backend_options.get(backend.name, {}))
     scene = build_scene(run, options)
     check_supported(backend, scene)          # refuse before anything runs
-    if hasattr(backend, "resolved_options"):
-        backend.resolved_options(scene)      # option errors before anything runs
+    contract(backend, "resolved_options")(scene)      # option errors before anything runs
     key = run_key(run, backend.name, backend.version, options)
     path = result_path(run, backend.name, key, out_dir)
     check_writable(path.parent)              # a read-only or full folder, before computing
     prior = prior_path = None
     if resume:
-        refusal = (backend.resume_refusal(scene) if hasattr(backend, "resume_refusal")
-                   else f"backend '{backend.name}' cannot resume a run")
+        refusal = contract(backend, "resume_refusal")(scene)
         if refusal:
             raise BackendOptionError(refusal)
         prior_path = resume_from.find_interrupted(path.parent, run, backend.name, options)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from sphbench.solvers.interface import FRAME_VARIABLES, STEP_DIAGNOSTICS, RunOutput, Scene
+from sphbench.solvers.interface import FRAME_VARIABLES, STEP_DIAGNOSTICS, Material, RunOutput, Scene
 
 
 def _attr_value(v):
@@ -56,6 +56,12 @@ def to_dataset(scene: Scene, out: RunOutput, attrs: dict) -> xr.Dataset:
     ds.attrs.update({k: _attr_value(v) for k, v in attrs.items()})
     ds.attrs.update({f"info_{k}": _attr_value(v) for k, v in out.info.items()})
     return ds
+
+
+def run_materials(ds: xr.Dataset) -> list[Material]:
+    """The materials the run used, as stored in its result (the ``material`` variable indexes
+    them): metrics and figures read these, never today's material library."""
+    return [Material(**m) for m in json.loads(ds.attrs["materials"])]
 
 
 def add_metrics(ds: xr.Dataset, metrics: dict[str, tuple[float, str, str]]) -> None:

@@ -2,7 +2,6 @@
 and the mode-2 oscillation against Rayleigh/Lamb."""
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from sphbench.reference_data import laplace_drop
 
 from ..metrics import drop as drop_metrics
 from ..metrics.common import fluid
+from ..dataset import run_materials
 
 
 def _label(ds, R0: float, d: float) -> str:
@@ -33,9 +33,9 @@ def drop_pressure(results: list[tuple[xr.Dataset, object]], path: Path) -> Path:
     for ds, run in sorted(results, key=lambda r: -float(r[0].attrs["spacing_m"])):
         f = fluid(ds)
         d = float(ds.attrs["spacing_m"])
-        mat = json.loads(ds.attrs["materials"])[0]
+        mat = run_materials(ds)[0]
         R0 = math.sqrt(f.sizes["particle"] * d * d / math.pi)
-        dp = laplace_drop.pressure_jump(float(mat["surface_tension"]), R0)
+        dp = laplace_drop.pressure_jump(float(mat.surface_tension), R0)
         x, y, p = f["x"].values, f["y"].values, f["p"].values
         r = np.hypot(x - x.mean(axis=1, keepdims=True), y - y.mean(axis=1, keepdims=True))
         pin = np.array([p[k][r[k] < 0.5 * R0].mean() for k in range(p.shape[0])])
@@ -61,12 +61,12 @@ def drop_oscillation(results: list[tuple[xr.Dataset, object]], path: Path) -> Pa
         ax.plot(t, D / D[0], label=_label(ds, R0, d))
     if results:
         ds = results[0][0]
-        mat = json.loads(ds.attrs["materials"])[0]
+        mat = run_materials(ds)[0]
         f = fluid(ds)
         d = float(ds.attrs["spacing_m"])
         R0 = math.sqrt(f.sizes["particle"] * d * d / math.pi)
-        T = laplace_drop.damped_period(float(mat["surface_tension"]), float(mat["density"]),
-                                       float(mat["kinematic_viscosity"]), R0)
+        T = laplace_drop.damped_period(float(mat.surface_tension), float(mat.density),
+                                       float(mat.kinematic_viscosity), R0)
         tt = np.linspace(0, float(ds["time"].values[-1]), 400)
         ax.plot(tt, np.cos(2 * np.pi * tt / T), "k--", lw=0.8, label=f"Rayleigh/Lamb period {T * 1e3:.1f} ms")
     ax.set_xlabel("t [s]")

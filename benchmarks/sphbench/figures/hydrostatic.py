@@ -1,7 +1,6 @@
 """Hydrostatic tank: the time-mean pressure against height, over p = rho0 g (H - y)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -10,13 +9,14 @@ import xarray as xr
 
 from ..metrics.common import fluid
 from ..plots import run_label, save
+from ..dataset import run_materials
 
 
 def pressure_profile(ds: xr.Dataset, run, path: Path) -> Path:
     """Time-mean pressure of every fluid particle against its mean height, over the metrics window."""
     block = run.geometry["fluid"][0]
     H = block["size"][1]
-    rho0 = json.loads(ds.attrs["materials"])[0]["density"]
+    rho0 = run_materials(ds)[0].density
     g = float(run.physics["gravity"])
     t0, t1 = run.case.metrics.get("window", [float(ds["time"][-1]) - 1, float(ds["time"][-1])])
     t = ds["time"].values

@@ -8,12 +8,11 @@ import numpy as np
 import xarray as xr
 
 from ..plots import run_label, save
+from ..dataset import run_materials
 
 
 def probes(datasets: list[xr.Dataset], path: Path, H: float, g: float) -> Path:
     """p/(rho g H) at P1 and P2 against t sqrt(g/H): every run over the experiment."""
-    import json
-
     from sphbench.reference_data import buchner_impact
 
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
@@ -23,7 +22,7 @@ def probes(datasets: list[xr.Dataset], path: Path, H: float, g: float) -> Path:
             var = f"probe_{sensor.lower()}_p"
             if var not in ds:
                 continue
-            rho = float(json.loads(ds.attrs["materials"])[0]["density"])
+            rho = float(run_materials(ds)[0].density)
             ax.plot(ds["time"].values * np.sqrt(g / H), ds[var].values / (rho * g * H), lw=0.9, label=run_label(ds))
         ax.plot(exp["t_star"], exp["p_star"], "k.", ms=4, label=f"Buchner 2002, {sensor} (y = {exp.attrs['probe_y_m']} m)")
         ax.set_ylabel("p / (rho g H)")

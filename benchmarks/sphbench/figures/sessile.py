@@ -13,6 +13,7 @@ from sphbench.reference_data import sessile_cap
 from ..metrics import sessile as sessile_metrics
 from ..metrics.common import fluid
 from ..plots import save as _save
+from ..dataset import run_materials
 
 
 def _label(ds) -> str:
@@ -34,7 +35,7 @@ def pressure_and_angle(results: list[xr.Dataset], path: Path) -> Path:
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10.0, 5.2))
     colours = plt.get_cmap("tab10")
     for n, ds in enumerate(sorted(results, key=lambda r: (-float(r.attrs["spacing_m"]), _label(r)))):
-        gamma = float(json.loads(ds.attrs["materials"])[0]["surface_tension"])
+        gamma = float(run_materials(ds)[0].surface_tension)
         ratio, angle = sessile_metrics.frame_series(fluid(ds), float(ds.attrs["spacing_m"]), gamma)
         t = ds["time"].values
         style = "-" if float(ds.attrs["spacing_m"]) == min(float(r.attrs["spacing_m"]) for r in results) else ":"

@@ -32,7 +32,7 @@ def stefan_front_and_profile(datasets: list[xr.Dataset], path: Path, title: str 
     ref = None
     for ds in sorted(datasets, key=lambda d: -float(d.attrs["spacing_m"])):
         run = stefan.run_of(ds)
-        ref = stefan.reference(run)
+        ref = stefan.reference(run, ds)
         t, s = stefan.front_positions(ds, run)
         label = f"d = {1e3 * float(ds.attrs['spacing_m']):.3g} mm"
         ax1.plot(t, 1e3 * s, "o-", ms=3, label=label)

@@ -28,13 +28,13 @@ Both kinds also report wall_crossings (0: there are no walls) and the mass centr
 """
 from __future__ import annotations
 
-import json
 
 import numpy as np
 
 from sphbench.reference_data import laplace_drop as ref
 
 from .common import fluid, speeds, window
+from ..dataset import run_materials
 
 PARAMETERS = {
     "kind": "'rest' (pressure jump, spurious currents) or 'oscillation' (mode-2 period)",
@@ -65,7 +65,7 @@ NAMES = frozenset({
 
 
 def _material(ds):
-    return json.loads(ds.attrs["materials"])[0]
+    return run_materials(ds)[0]
 
 
 def _radius(f, d):
@@ -106,7 +106,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
         raise ValueError(f"[metrics] kind must be 'rest' or 'oscillation', got {kind!r}")
     d = float(ds.attrs["spacing_m"])
     mat = _material(ds)
-    gamma, rho, nu = float(mat["surface_tension"]), float(mat["density"]), float(mat["kinematic_viscosity"])
+    gamma, rho, nu = float(mat.surface_tension), float(mat.density), float(mat.kinematic_viscosity)
     f = fluid(ds)
     R0 = _radius(f, d)
     end = float(ds["time"].values[-1])

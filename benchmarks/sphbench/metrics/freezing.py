@@ -20,11 +20,11 @@ Metrics (``compute``)
 """
 from __future__ import annotations
 
-import json
 
 import numpy as np
 
 from .common import fluid
+from ..dataset import run_materials
 
 PARAMETERS: dict[str, str] = {}
 
@@ -52,7 +52,7 @@ def frozen_layer_thickness(ds, frame: int = -1, origin=(0.0, 0.0), direction=(1.
     left out."""
     f = fluid(ds)
     d = float(ds.attrs["spacing_m"]) * bins
-    rho0 = float(json.loads(ds.attrs["materials"])[0]["density"])
+    rho0 = float(run_materials(ds)[0].density)
     vol = f["mass"].values / rho0
     x = f["x"].values[frame] - origin[0]
     y = f["y"].values[frame] - origin[1]

@@ -26,7 +26,6 @@ Metrics
 """
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -34,6 +33,7 @@ import numpy as np
 from sphbench.reference_data import hydrostatic as exact
 
 from .common import fluid, speeds, wall_crossings, window
+from ..dataset import run_materials
 
 PARAMETERS = {"window": "[t0, t1] in s, the time window of the statistics (default: the last second)"}
 
@@ -60,7 +60,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     H = block["size"][1]
     d = float(ds.attrs["spacing_m"])
     support = float(ds.attrs["info_support_radius_m"]) if "info_support_radius_m" in ds.attrs else 4 * d
-    rho0 = float(json.loads(ds.attrs["materials"])[0]["density"])
+    rho0 = float(run_materials(ds)[0].density)
     g = float(run.physics["gravity"])
     end = float(ds["time"].values[-1])
     t0, t1 = run.case.metrics.get("window", [max(end - 1.0, 0.0), end])

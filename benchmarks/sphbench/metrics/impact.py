@@ -31,7 +31,6 @@ Metrics (p* = p/(rho g H); the SPH trace is interpolated linearly to the data's 
 """
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import xarray as xr
@@ -40,6 +39,7 @@ from scipy.spatial import cKDTree
 from sphbench.reference_data import buchner_impact
 
 from .common import fluid, wall_crossings
+from ..dataset import run_materials
 
 PARAMETERS: dict[str, str] = {}
 
@@ -104,7 +104,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     block = run.geometry["fluid"][0]
     H = float(block["size"][1])
     g = float(run.physics["gravity"])
-    rho = float(json.loads(ds.attrs["materials"])[0]["density"])
+    rho = float(run_materials(ds)[0].density)
     wall_x = float(tank["origin"][0]) + float(tank["size"][0])
     floor_y = float(tank["origin"][1])
     sensors = {s: buchner_impact.load_sensor(s) for s in ("P1", "P2")}

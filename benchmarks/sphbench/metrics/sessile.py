@@ -20,13 +20,13 @@ Metrics (means over the ``window`` frames unless stated)
 """
 from __future__ import annotations
 
-import json
 
 import numpy as np
 
 from sphbench.reference_data import sessile_cap as ref
 
 from .common import fluid, speeds, wall_crossings, window
+from ..dataset import run_materials
 
 PARAMETERS = {
     "window": "[t0, t1] in s: the frames of the statistics (default: the second half of the run)",
@@ -70,8 +70,8 @@ def frame_series(f, d: float, gamma: float) -> tuple[np.ndarray, np.ndarray]:
 
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     d = float(ds.attrs["spacing_m"])
-    mat = json.loads(ds.attrs["materials"])[0]
-    gamma, rho, nu = float(mat["surface_tension"]), float(mat["density"]), float(mat["kinematic_viscosity"])
+    mat = run_materials(ds)[0]
+    gamma, rho, nu = float(mat.surface_tension), float(mat.density), float(mat.kinematic_viscosity)
     end = float(ds["time"].values[-1])
     t0, t1 = run.case.metrics.get("window", [0.5 * end, end])
     w = fluid(window(ds, t0, t1))

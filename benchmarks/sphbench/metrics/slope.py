@@ -30,7 +30,6 @@ Metrics
 """
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -40,6 +39,7 @@ from sphbench.reference_data import huppert_slope as huppert
 from ..expressions import evaluate
 from .common import fluid, wall_crossings
 from .front import front_along_floor
+from ..dataset import run_materials
 
 PARAMETERS = {
     "exit_x": "x of the tank exit [m] (number or expression of [parameters]): L = front - exit_x",
@@ -69,15 +69,15 @@ def _value(v, run):
 
 def setup(ds, run) -> dict:
     """The numbers a comparison needs, from the dataset and the resolved run."""
-    mat = json.loads(ds.attrs["materials"])[0]
+    mat = run_materials(ds)[0]
     d = float(ds.attrs["spacing_m"])
     f = fluid(ds)
     return {
         "d": d,
         "area": f.sizes["particle"] * d * d,
-        "nu": float(mat["kinematic_viscosity"]),
-        "rho": float(mat["density"]),
-        "gamma": float(mat.get("surface_tension") or float("nan")),
+        "nu": float(mat.kinematic_viscosity),
+        "rho": float(mat.density),
+        "gamma": float(mat.surface_tension or float("nan")),
         "theta": math.radians(float(run.physics.get("gravity_angle_deg", 0.0))),
         "g": float(run.physics["gravity"]),
         "exit_x": _value(run.case.metrics.get("exit_x", 0.0), run),

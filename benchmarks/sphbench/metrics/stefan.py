@@ -42,6 +42,7 @@ import numpy as np
 from sphbench.reference_data.neumann_stefan import NeumannFreezing
 
 from .common import fluid
+from ..dataset import run_materials
 
 PARAMETERS: dict[str, str] = {}
 
@@ -59,11 +60,11 @@ NAMES = frozenset({
 
 
 
-def reference(run) -> NeumannFreezing:
-    """The Neumann problem the case poses (see the module doc)."""
-    from .. import materials
+def reference(run, ds) -> NeumannFreezing:
+    """The Neumann problem the case poses (see the module doc), with the material the run
+    used (stored in its result ``ds``)."""
     block = run.geometry["fluid"][0]
-    m = materials.get(block["material"])
+    m = next(mat for mat in run_materials(ds) if mat.name == block["material"])
     fixed = [w for kind in ("wall", "tank") for w in run.geometry.get(kind, []) if w.get("thermal") == "fixed"]
     if not fixed:
         raise ValueError("the Stefan reference needs a wall with thermal = 'fixed'")
@@ -79,7 +80,7 @@ def front_positions(ds, run) -> tuple[np.ndarray, np.ndarray]:
     block = run.geometry["fluid"][0]
     H = float(block["size"][1])
     f = fluid(ds)
-    rho0 = float(json.loads(ds.attrs["materials"])[0]["density"])
+    rho0 = float(run_materials(ds)[0].density)
     vol = f["mass"].values / rho0
     frozen = 1.0 - f["liquid_fraction"].values
     return ds["time"].values, (frozen * vol).sum(axis=1) / H
@@ -129,7 +130,7 @@ def observed_order(spacings, errors) -> float:
 
 
 def compute(ds, run) -> dict[str, tuple[float, str, str]]:
-    ref = reference(run)
+    ref = reference(run, ds)
     block = run.geometry["fluid"][0]
     x0 = float(block["origin"][0])
     Lx, H = (float(v) for v in block["size"])

@@ -29,7 +29,7 @@ import xarray as xr
 from . import plots
 from .cases import CaseError, case_names, load_case
 from .dataset import metric_names, write_atomic
-from .figures import FIGURES
+from .figures import COMPANIONS, FIGURES
 from .provenance import REPO, environment
 from .report_format import phase_profile, to_html, to_markdown
 from .results import latest
@@ -140,15 +140,21 @@ def _time_to_error_blocks(case, rows: list[dict]) -> list[tuple]:
             ("table", table)]
 
 
-def case_figures(case, results: list[xr.Dataset], rows: list[dict], out_dir: Path) -> list[tuple[Path, str]]:
-    """Every figure of one case: its reference's (registry), speed against error,
-    convergence, and a snapshot of the finest run of each backend."""
+def case_figures(case, results: list[xr.Dataset], rows: list[dict], out_dir: Path,
+                 runs_dir: Path = RUNS_DIR) -> list[tuple[Path, str]]:
+    """Every figure of one case: its reference's (registry; with the latest results of its
+    companion cases, ``figures.COMPANIONS``), speed against error, convergence, and a snapshot
+    of the finest run of each backend."""
     ok = sorted((ds for ds in results if ds.attrs["status"] == "ok"), key=lambda d: -d.attrs["spacing_m"])
     ok_rows = [r for r in rows if r["status"] == "ok"]
     figs: list[tuple[Path, str]] = []
     if not ok:
         return figs
-    if case.reference in FIGURES:
+    if case.reference in COMPANIONS:
+        companions = {name: [ds for ds in latest_results(name, runs_dir) if ds.attrs["status"] == "ok"]
+                      for name in COMPANIONS[case.reference]}
+        figs += FIGURES[case.reference](case, ok, out_dir, companions=companions)
+    elif case.reference in FIGURES:
         figs += FIGURES[case.reference](case, ok, out_dir)
     metric = case.primary_metric
     if metric and any(math.isfinite(r.get(metric, math.nan)) for r in ok_rows):
@@ -182,7 +188,7 @@ def write_case_report(case_name: str, runs_dir: Path = RUNS_DIR, out_dir: Path |
     rows = summary_rows(results)
     df = pd.DataFrame(rows).drop(columns=["label", "line", "path"])
     df.to_csv(out / "summary.csv", index=False)
-    figs = case_figures(load_case(case_name), results, rows, out)
+    figs = case_figures(load_case(case_name), results, rows, out, runs_dir)
     blocks = [("h1", f"{case_name}: results"), ("table", df)]
     blocks += _time_to_error_blocks(load_case(case_name), rows)
     blocks += [("figure", p.name, c) for p, c in figs]
@@ -315,7 +321,7 @@ def write_report(cases: list[str] | None = None, runs_dir: Path = RUNS_DIR, out_
         blocks.append(("table", _table(rows, ["label", "run", "status", "gates", *metrics])))
         if case is not None:
             blocks += _time_to_error_blocks(case, rows)
-            for path, caption in case_figures(case, results, rows, fig_dir / name):
+            for path, caption in case_figures(case, results, rows, fig_dir / name, runs_dir):
                 blocks.append(("figure", _rel(path, out), caption))
         blocks.append(("links", [(Path(r["path"]).name, _rel(Path(r["path"]), out)) for r in rows if r["path"]]))
 

@@ -21,6 +21,10 @@ from __future__ import annotations
 
 from . import dam_break, drop, freezing, hydrostatic, impact, sessile, slope, stefan
 
+#: references whose figures also draw the results of other cases: the report loads those
+#: cases' latest results and passes them as ``companions`` (figures read datasets only)
+COMPANIONS = {"freezing_slope": ("slope",)}
+
 FIGURES = {
     "hydrostatic": hydrostatic.figures,
     "dam_break": dam_break.figures,

@@ -125,16 +125,12 @@ def freezing_history(ds: xr.Dataset, path: Path, times: list[float], wall_origin
     return _save(fig, path)
 
 
-def _isothermal_partner(ds: xr.Dataset, runs_dir: Path | None = None) -> xr.Dataset | None:
-    """The newest finished isothermal ``slope`` run at the same angle and spacing (guard dt)."""
-    from ..results import latest
-    from ..runner import RUNS_DIR
+def _isothermal_partner(ds: xr.Dataset, slope_results: list[xr.Dataset]) -> xr.Dataset | None:
+    """The newest finished isothermal ``slope`` run among ``slope_results`` at the same angle and
+    spacing (guard dt)."""
     theta = json.loads(ds.attrs["resolved_parameters"])["physics"].get("gravity_angle_deg", 0.0)
     best = None
-    for r in latest(runs_dir or RUNS_DIR, "slope", by_options=True).values():
-        if r.status != "ok":
-            continue
-        other = xr.load_dataset(r.path)
+    for other in slope_results:
         phys = json.loads(other.attrs["resolved_parameters"])["physics"]
         if (abs(phys.get("gravity_angle_deg", 0.0) - theta) < 1e-9
                 and abs(float(other.attrs["spacing_m"]) - float(ds.attrs["spacing_m"])) < 1e-12
@@ -144,7 +140,10 @@ def _isothermal_partner(ds: xr.Dataset, runs_dir: Path | None = None) -> xr.Data
     return best
 
 
-def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, str]]:
+def figures(case, results: list[xr.Dataset], out_dir: Path,
+            companions: dict[str, list[xr.Dataset]] | None = None) -> list[tuple[Path, str]]:
+    """The freezing cases' figures; the freezing slope's L(t) beside the isothermal slope's, which
+    the report passes in ``companions["slope"]`` (``figures.COMPANIONS``)."""
     out = Path(out_dir)
     ds = max(results, key=lambda d: d.attrs.get("created_utc", ""))
     end = float(ds["time"].values[-1])
@@ -158,7 +157,7 @@ def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, 
                  "frozen mass fraction of the liquid against time (left) and the frozen-layer thickness (frozen "
                  "volume per unit length, 10-spacing bins) along the plate (right)"))
     if case.reference == "freezing_slope":
-        iso = _isothermal_partner(ds)
+        iso = _isothermal_partner(ds, (companions or {}).get("slope", []))
         exit_x = float(json.loads(ds.attrs["resolved_parameters"])["parameters"].get("B", 0.0))
         figs.append((freezing_front_against_isothermal(ds, iso, exit_x, out / "freezing_front_L.png",
                                                        "L(t): freezing against isothermal"),

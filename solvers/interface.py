@@ -161,6 +161,17 @@ class Scene:
     temperature: np.ndarray | None = None   # (N,) K, when heat is on
     wall_thermal: np.ndarray | None = None  # (N,) int8: 0 insulated, 1 fixed T (wall rows)
     resume: ResumeState | None = None       # continue an interrupted run (see ResumeState)
+    kernel_scale: float | None = None       # h_k [m] (support radius 2 h_k), as the scene builder resolved it
+    wall_layers: int | None = None          # layers of wall particles the builder laid (None: hand-made scene)
+
+    @property
+    def hk(self) -> float:
+        """The kernel scale h_k [m]: the builder's; for a hand-made scene, from ``numerics``
+        (h = h_factor d; support "2h": h_k = h, "h": h_k = h / 2, as ``common.kernels.kernel_scale``)."""
+        if self.kernel_scale is not None:
+            return float(self.kernel_scale)
+        h = float(self.numerics["h_factor"]) * self.spacing
+        return h if str(self.numerics["kernel_support"]) == "2h" else 0.5 * h
 
     @property
     def n_particles(self) -> int:

@@ -251,4 +251,5 @@ def build_scene(run: RunSpec, backend_options: dict | None = None) -> Scene:
         bounds=tuple(float(b) for b in bounds),
         temperature=np.concatenate(temps) if heat else None,
         wall_thermal=np.concatenate(fixed) if heat else None,
+        kernel_scale=hk, wall_layers=layers,
     )

@@ -15,7 +15,6 @@ import numpy as np
 
 from ..common.density import shepard_average, summation_density
 from ..common.free_surface import centroid_offset, flag_surface
-from ..common.kernels import kernel_scale
 from ..common.step_checks import EnergyBudget, offending_particles
 from ..common.neighbours import all_rows, build_list, cell_order
 from ..common.phase_clock import PhaseClock
@@ -171,8 +170,7 @@ class ISPHNumba(Backend):
         opts = self.resolved_options(scene)
         num = scene.numerics
         d = scene.spacing
-        h = float(num["h_factor"]) * d
-        hk = kernel_scale(h, str(num["kernel_support"]))
+        hk = scene.hk
         dt = float(num["dt"])
         skin = float(opts["neighbour_skin"]) * d
         tol = float(num["density_tolerance"])

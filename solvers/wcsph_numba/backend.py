@@ -74,7 +74,6 @@ import numpy as np
 
 from ..common.equation_of_state import TAIT_GAMMA, artificial_sound_speed, free_fall_speed
 from ..common.free_surface import centroid_offset, flag_surface
-from ..common.kernels import kernel_scale
 from ..common.neighbours import build_list, cell_order
 from ..common.phase_clock import PhaseClock
 from ..common.pressure_gradient import lattice_gradient_moment
@@ -215,7 +214,7 @@ class WCSPHNumba(Backend):
         (the flow speed adds a little to c0 later; accelerations above gravity are not foreseen)."""
         opts = self.resolved_options(scene)
         num = scene.numerics
-        hk = kernel_scale(float(num["h_factor"]) * scene.spacing, str(num["kernel_support"]))
+        hk = scene.hk
         fluid = set(scene.material[scene.kind == FLUID].tolist())
         nu = max((scene.materials[m].kinematic_viscosity for m in fluid), default=0.0) if "viscosity" in scene.physics else 0.0
         g = math.hypot(*scene.gravity) if "gravity" in scene.physics else 0.0
@@ -230,7 +229,7 @@ class WCSPHNumba(Backend):
         opts = self.resolved_options(scene)
         num = scene.numerics
         d = scene.spacing
-        hk = kernel_scale(float(num["h_factor"]) * d, str(num["kernel_support"]))
+        hk = scene.hk
         dt_max = float(num["dt"]) if "dt" in num else math.inf
         skin = float(opts["neighbour_skin"]) * d
         ramp = float(num.get("gravity_ramp_time", 0.0))

@@ -39,10 +39,13 @@ def wall_crossings(ds: xr.Dataset) -> int:
 
 
 def _wall_thickness(ds: xr.Dataset) -> float:
-    """Thickness [m] of the walls: their layers (``[geometry] wall_layers``, "auto" =
-    ceil(support radius / d) as the scene builder does) times the spacing."""
+    """Thickness [m] of the walls: the layers the scene builder laid (the result's
+    ``wall_layers``) times the spacing.  Results written before it was recorded re-derive it
+    from the case ("auto" = ceil(support radius / d), as the builder does)."""
     import math
     d = float(ds.attrs["spacing_m"])
+    if ds.attrs.get("wall_layers") not in (None, "", "None", "null"):
+        return int(ds.attrs["wall_layers"]) * d
     resolved = json.loads(ds.attrs.get("resolved_parameters", "{}"))
     layers = resolved.get("geometry", {}).get("wall_layers", "auto")
     if layers != "auto":

@@ -7,7 +7,7 @@ source file of the function itself, not the files of the functions it calls;
 an edit to a shared kernel would then silently run stale machine code.  So the
 cache directory is keyed by a hash of every source file of this package that
 numba compiles or that compiled code reads (``NOT_COMPILED`` lists the rest: the
-registry, the conformance kit, the PySPH adapter, whose edits leave the cache as
+registry and the PySPH adapter, whose edits leave the cache as
 it was): any edit to those gives a fresh cache.  Set ``SPHBENCH_NUMBA_CACHE`` to move the cache root
 (default ``~/.cache/sphbench/numba``).
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 
 
 #: parts of this package with no numba code, never imported by numba code
-NOT_COMPILED = ("registry.py", "conformance", "pysph_adapter")
+NOT_COMPILED = ("registry.py", "pysph_adapter")
 
 
 def _source_hash(root: Path | None = None) -> str:

@@ -17,7 +17,7 @@ before it starts when ``scene.physics - backend.supports`` is not empty, calls
 knows about case files.  ``run`` itself also refuses, before running, a scene
 needing a module it does not declare (:func:`check_supported`) and an unknown
 option (:func:`resolve_options`): it may be called without the harness.
-``sphbench.solvers.conformance`` (``sphbench check NAME``) checks all of this.
+``sphbench.conformance`` (``sphbench check NAME``) checks all of this.
 
 Units are SI throughout: metres, seconds, kilograms, pascals, kelvin.
 Everything here is 2D (per unit depth): masses are kg/m, densities kg/m^3.

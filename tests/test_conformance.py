@@ -11,9 +11,9 @@ import pytest
 
 from sphbench import cli
 from sphbench.solvers import registry
-from sphbench.solvers.conformance import (CHECKS, ConformanceError, check_backend,
+from sphbench.conformance import (CHECKS, ConformanceError, check_backend,
                                           parametrize_conformance)
-from sphbench.solvers.conformance import scenes
+from sphbench.conformance import scenes
 from sphbench.solvers.interface import FLUID
 from sphbench.solvers.wcsph_numba.backend import WCSPHNumba
 

@@ -17,7 +17,7 @@ import pytest
 
 from sphbench import cli
 from sphbench.solvers import registry
-from sphbench.solvers.conformance import check_backend
+from sphbench.conformance import check_backend
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "example_backend"
 

@@ -1,5 +1,6 @@
 """Numba's cache folder is keyed by the sources numba compiles: an edit to a kernel gives a
-fresh cache, an edit to the PySPH adapter or the conformance kit keeps it."""
+fresh cache, an edit to the PySPH adapter or the registry keeps it (the conformance kit is the
+harness's, outside solvers/)."""
 import shutil
 from pathlib import Path
 
@@ -11,7 +12,7 @@ def test_the_cache_key_follows_compiled_sources_only(tmp_path):
     shutil.copytree(Path(solvers.__file__).parent, root, ignore=shutil.ignore_patterns("__pycache__"))
     key = solvers._source_hash(root)
     (root / "pysph_adapter" / "driver.py").write_text("# edited\n", encoding="utf-8")
-    (root / "conformance" / "checks.py").write_text("# edited\n", encoding="utf-8")
+    (root / "registry.py").write_text("# edited\n", encoding="utf-8")
     assert solvers._source_hash(root) == key
     kernels = root / "common" / "kernels.py"
     kernels.write_text(kernels.read_text() + "\n# edited\n")

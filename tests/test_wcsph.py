@@ -14,7 +14,7 @@ from sphbench.solvers.common.kernels import kernel_scale
 from sphbench.solvers.common.neighbours import build_neighbour_list, fluid_rows
 from sphbench.solvers.common.pressure_gradient import pressure_acceleration
 from sphbench.solvers.common.viscosity import viscous_acceleration
-from sphbench.solvers.conformance import scenes
+from sphbench.conformance import scenes
 from sphbench.solvers.interface import FLUID, BackendOptionError
 from sphbench.solvers.wcsph_numba.backend import WCSPHNumba
 from sphbench.solvers.wcsph_numba.pair_rates import pair_rates

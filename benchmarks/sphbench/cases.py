@@ -590,6 +590,17 @@ def _list_index(items: list, t: str, text: str, file: str) -> int:
 MAX_CASE_BYTES = 256 * 1024
 
 
+def case_from_text(text: str, name: str) -> Case:
+    """A case from TOML text (no file; ``name`` stands for the file in messages): how a tool
+    that writes its own cases (the conformance kit) reads them."""
+    try:
+        raw = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:
+        raise CaseError(f"{name}: not valid TOML: {exc}") from None
+    validate(raw, name)
+    return Case(path=Path(name), raw=raw, sha256=hashlib.sha256(text.encode()).hexdigest(), overrides=[])
+
+
 def load_case(name_or_path: str, overrides: list[str] | None = None) -> Case:
     path = find_case(name_or_path)
     data = path.read_bytes()

@@ -148,7 +148,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from sphbench.solvers.conformance import CHECKS, check_backend
+    from sphbench.conformance import CHECKS, check_backend
 
     unknown = [c for c in args.only if c not in CHECKS]
     if unknown:

@@ -17,9 +17,10 @@ import math
 
 import numpy as np
 
-from ..interface import (FLUID, FRAME_VARIABLES, PHYSICS_MODULES, REQUIRED_FRAME_VARIABLES,
+from sphbench.solvers.interface import (FLUID, FRAME_VARIABLES, PHYSICS_MODULES, REQUIRED_FRAME_VARIABLES,
                          STEP_DIAGNOSTICS, BackendOptionError, RunOutput, SimulationBlowUp,
                          UnsupportedPhysics, check_supported)
+from ..dataset import to_dataset
 from . import scenes
 
 
@@ -191,8 +192,7 @@ def output_schema(backend) -> str:
     if times.shape != expected.shape or np.any(np.abs(times - expected) > 0.5 * dt.max() * (1 + 1e-9)):
         _fail(name, f"frame times {times.tolist()} are not the scene's output times {expected.tolist()} "
                     f"(within half a step)")
-    from sphbench.dataset import to_dataset     # the harness: what a result file will hold
-    ds = to_dataset(scene, out, {})
+    ds = to_dataset(scene, out, {})           # what a result file will hold
     no_units = [v for v in ds.variables if "units" not in ds[v].attrs]
     if no_units:
         _fail(name, f"dataset variable(s) without units: {', '.join(no_units)}")

@@ -7,13 +7,13 @@ From the command line::
 
 From Python::
 
-    from sphbench.solvers.conformance import check_backend
+    from sphbench.conformance import check_backend
     report = check_backend("my-solver")        # a registered name or a backend instance
     print(report); assert report.passed
 
 In a third party's pytest suite, one test per check::
 
-    from sphbench.solvers.conformance import parametrize_conformance
+    from sphbench.conformance import parametrize_conformance
 
     @parametrize_conformance([MySolver()])
     def test_conformance(backend, check):
@@ -66,7 +66,7 @@ class ConformanceReport:
 
 def _backend(backend_or_name):
     if isinstance(backend_or_name, str):
-        from ..registry import get
+        from sphbench.solvers.registry import get
         return get(backend_or_name)
     return backend_or_name
 

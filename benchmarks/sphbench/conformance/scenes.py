@@ -9,12 +9,13 @@ step).  All scenes use water.
 """
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
-from ..interface import FLUID, Scene
+from sphbench.solvers.interface import FLUID, Scene
+
+from ..cases import case_from_text
+from ..scene_builder import build_scene
 
 #: modules a kit scene can switch on (the others are not exercised by this kit)
 SCENE_MODULES = ("gravity", "viscosity", "free_surface", "surface_tension")
@@ -97,15 +98,8 @@ def _thermal(text: str) -> str:
 
 
 def _build(text: str, backend_options: dict | None = None) -> Scene:
-    from sphbench.cases import load_case          # the harness; imported late (it imports solvers)
-    from sphbench.scene_builder import build_scene
-
-    text = _thermal(text)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "conformance_scene.toml"
-        path.write_text(text)
-        (run,) = load_case(str(path)).runs()
-        return build_scene(run, backend_options)
+    (run,) = case_from_text(_thermal(text), "conformance_scene.toml").runs()
+    return build_scene(run, backend_options)
 
 
 def collapse(modules, backend_options: dict | None = None) -> Scene:

@@ -419,3 +419,24 @@ def test_gate_needs_a_bound_and_min_bounds_work(tmp_path):
     assert not gates["front_points_compared"]["passed"]          # a run too short to compare fails
     gates = evaluate_gates(case, {"front_rms_rel_dev": float("nan")})
     assert not any(g["passed"] for g in gates)                   # a missing metric never passes
+
+
+def test_a_gate_where_table_selects_its_runs_and_is_checked(tmp_path):
+    """``where`` limits a gate to the runs whose parameters (or resolution) take a listed value;
+    a key that is no parameter is refused in one line."""
+    from sphbench.runner import evaluate_gates
+    base = load_case("slope")
+    text = base.path.read_text().replace('metric = "wall_crossings"\nmax = 0\n',
+                                         'metric = "wall_crossings"\nmax = 0\nwhere = { theta_deg = [19.5] }\n', 1)
+    assert text != base.path.read_text()
+    case = load_case(str(write(tmp_path, text, "slope.toml")))
+    at = {r.parameters["theta_deg"]: r for r in case.runs({"paper_dt": 0})}
+    m = {"wall_crossings": 3.0}
+    on = [g for g in evaluate_gates(case, m, at[19.5]) if g["metric"] == "wall_crossings"]
+    off = [g for g in evaluate_gates(case, m, at[12.7]) if g["metric"] == "wall_crossings"]
+    assert len(on) == 1 and not on[0]["passed"] and off == []
+    bad = write(tmp_path, text.replace("where = { theta_deg = [19.5] }", "where = { theta = [19.5] }"), "bad2.toml")
+    msg = error(bad)
+    assert "[[gates]] #1 where key 'theta'" in msg and "did you mean 'theta_deg'" in msg and "\n" not in msg
+    bad = write(tmp_path, text.replace("where = { theta_deg = [19.5] }", 'where = { theta_deg = ["x"] }'), "bad3.toml")
+    assert "must be a non-empty list of finite numbers" in error(bad)

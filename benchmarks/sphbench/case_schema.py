@@ -21,7 +21,8 @@ Sections (``*`` = required):
 ``[time]*``        end*, output_interval*
 ``[backend.NAME]`` options passed to backend NAME (checked by the backend)
 ``[metrics]``      parameters of the comparison (checked by the metric module)
-``[[gates]]``      metric*, max and/or min, why*  (fails when metric > max or < min)
+``[[gates]]``      metric*, max and/or min, why*, where  (fails when metric > max or < min, on the runs
+                   ``where`` selects: every run without it)
 ``[sweep]``        key = [values...]: one run per value; the key names a
                    parameter or ``resolution``; several keys give the product
 ``[benchmark]``    which sweep points ``sphbench bench`` runs and how the report
@@ -186,6 +187,8 @@ GATE_KEYS: dict[str, Key] = {
     "max": Key(NUMBER, "the result fails when the metric exceeds this (give max, min or both)"),
     "min": Key(NUMBER, "the result fails when the metric is below this"),
     "why": Key(STRING, "the bound's justification", required=True),
+    "where": Key(SWEEP_POINTS, "the runs the gate applies to, e.g. { theta_deg = [19.5] } ([parameters] keys or "
+                 "resolution; absent: every run): for a metric whose reference exists at some points only"),
 }
 
 THERMAL_PROPERTIES = ("conductivity", "specific_heat")

@@ -215,6 +215,14 @@ def validate(raw: dict, file: str) -> None:
         for bound in ("max", "min"):
             if isinstance(gate.get(bound), str):  # gates are not resolved per run: no expressions
                 c.fail(f"[[gates]] #{i + 1} {bound}", f"must be a number (not an expression), got {_short(gate[bound])}")
+        for k, values in gate.get("where", {}).items():
+            allowed = list(params) + (["resolution"] if "resolution" in num else [])
+            if k not in allowed:
+                c.fail(f"[[gates]] #{i + 1} where key '{k}'", f"must name a [parameters] entry or 'resolution'"
+                       f"{suggest(k, allowed)}; allowed: {', '.join(allowed)}")
+            if not values or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                     and math.isfinite(c.real(f"[[gates]] #{i + 1} where {k}", x)) for x in values):
+                c.fail(f"[[gates]] #{i + 1} where {k}", f"must be a non-empty list of finite numbers, got {_short(values)}")
     for k, v in raw.get("sweep", {}).items():
         if k != "resolution" and k not in params:
             allowed = list(params) + ["resolution"]

@@ -34,7 +34,7 @@ from pathlib import Path
 from .matrix import MatrixPoint
 from .provenance import REPO
 from .results import ResultFile, latest
-from .runner import evaluate_gates
+from .runner import evaluate_gates, gate_applies
 
 BASELINES = REPO / "benchmarks" / "baselines.toml"
 #: Why 10 %: the isph-numba results are bit-identical run to run and across thread counts
@@ -117,11 +117,14 @@ def write_baselines(tolerance: dict, points: dict[tuple, dict], path: Path = BAS
 
 # ---------------------------------------------------------------- checking
 
-def checked_metrics(case) -> dict[str, str]:
+def checked_metrics(case, run=None) -> dict[str, str]:
     """metric -> the direction that is worse: "up", "down", or "away" (a signed error bounded
-    from both sides, such as a pressure jump's relative error: worse is farther from zero)."""
+    from both sides, such as a pressure jump's relative error: worse is farther from zero);
+    with ``run``, only the gates that apply to it (``runner.gate_applies``)."""
     sides: dict[str, set] = {}
     for g in case.gates:
+        if not gate_applies(g, run):
+            continue
         sides.setdefault(g["metric"], set()).update(k for k in ("max", "min") if k in g)
     out = {m: "away" if s == {"max", "min"} else "up" if "max" in s else "down" for m, s in sides.items()}
     if case.primary_metric:
@@ -159,9 +162,9 @@ def check(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES
         if res.status != "ok":
             out.append(Check(*key, "-", math.nan, math.nan, f"RUN {res.status.upper()}", str(res.path)))
             continue
-        bounds = {g["metric"]: g for g in evaluate_gates(p.run.case, res.metrics)}
+        bounds = {g["metric"]: g for g in evaluate_gates(p.run.case, res.metrics, p.run)}
         reference = base.get(key, {}).get("metrics", {})
-        for metric, worse in checked_metrics(p.run.case).items():
+        for metric, worse in checked_metrics(p.run.case, p.run).items():
             now = res.metrics.get(metric, math.nan)
             b = float(reference.get(metric, math.nan))
             g = bounds.get(metric)
@@ -206,7 +209,7 @@ def bless(points: list[MatrixPoint], runs_dir: Path, baselines: Path = BASELINES
             said.append(f"{p.label}: not blessed: {res.path.name} was made by an uncommitted tree "
                         f"(revision {res.revision}); commit, run it again, then bless")
             continue
-        metrics = {m: res.metrics[m] for m in checked_metrics(p.run.case) if m in res.metrics}
+        metrics = {m: res.metrics[m] for m in checked_metrics(p.run.case, p.run) if m in res.metrics}
         try:
             rel = str(res.path.resolve().relative_to(REPO))
         except ValueError:

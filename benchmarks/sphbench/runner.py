@@ -159,9 +159,25 @@ class Progress:
               f"remaining ~{eta:.0f} s  {message}", file=self.stream, flush=True)
 
 
-def evaluate_gates(case, metrics: dict[str, float]) -> list[dict]:
+def gate_applies(gate: dict, run: RunSpec | None) -> bool:
+    """Whether ``gate`` holds for ``run``: every key of its ``where`` table (a [parameters]
+    entry or ``resolution``) has one of the listed values in the run (no ``where``: every run;
+    ``run`` None: every gate)."""
+    if run is None:
+        return True
+    for k, values in gate.get("where", {}).items():
+        v = run.numerics.get("resolution") if k == "resolution" else run.parameters.get(k)
+        if v is None or not any(abs(float(v) - float(x)) <= 1e-9 * max(1.0, abs(float(x))) for x in values):
+            return False
+    return True
+
+
+def evaluate_gates(case, metrics: dict[str, float], run: RunSpec | None = None) -> list[dict]:
+    """Each gate of ``case`` that applies to ``run`` (:func:`gate_applies`), passed or not."""
     out = []
     for g in case.gates:
+        if not gate_applies(g, run):
+            continue
         value = metrics.get(g["metric"], float("nan"))
         hi = float(g["max"]) if "max" in g else None
         lo = float(g["min"]) if "min" in g else None
@@ -279,7 +295,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
             else:
                 add_metrics(ds, found)
                 metrics = {k: v[0] for k, v in found.items()}
-    gates = evaluate_gates(run.case, metrics) if status == "ok" else []
+    gates = evaluate_gates(run.case, metrics, run) if status == "ok" else []
     ds.attrs["gates"] = json.dumps(gates)
     write_atomic(ds, path)
     return RunResult(run=run, backend=backend.name, dataset=ds, path=path, status=status, message=message,

@@ -89,10 +89,12 @@ class ISPHNumba(Backend):
                                  "'neutral' (an end next to a wall is pulled by its end edge: a neutral wall, contact "
                                  "angle 90 degrees; an end at a gap in the layer is not), 'pull' (every end: free "
                                  "liquid bodies only) or 'free' (none: the contact line spreads)"),
-        "capillary_wall_normal": ("near", "surface tension, 'surface-energy' with 'neutral' ends: the wall normal at a "
-                                  "contact line: 'near' (the kernel-weighted mean direction from the wall particles "
-                                  "within 0.75 h_k) or 'support' (minus the kernel gradient summed over the wall "
-                                  "particles within the support)"),
+        "capillary_wall_normal": ("support", "surface tension, 'surface-energy' with 'neutral' ends: the wall normal at "
+                                  "a contact line: 'support' (minus the kernel gradient summed over the wall particles "
+                                  "within the support: normal to a lattice wall wherever the end sits) or 'near' (the "
+                                  "kernel-weighted mean direction from the wall particles within 0.75 h_k, which tilts "
+                                  "by up to ~13 degrees as the end slides: the sessile drop's contact angle crept "
+                                  "-8.6 degrees with it, -0.5 with 'support')"),
         "curvature_smoothing": (1, "surface tension: passes of kernel averaging of the fitted curvature over the surface layer (0 = raw fit)"),
         "conduction_form": ("kirchhoff", "heat conduction sum: 'kirchhoff' (default), 'harmonic' (Cleary & Monaghan 1999) "
                             "or 'seed' (seed eq. 3 literally)"),

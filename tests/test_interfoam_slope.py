@@ -1,0 +1,131 @@
+"""The stored interFoam reference of the slope flow (reference_data/interfoam_slope.py and its
+data files): checks of the data only; no OpenFOAM run here."""
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+# this checkout's module (the editable install may map sphbench.reference_data to another worktree)
+_PATH = Path(__file__).resolve().parents[1] / "reference_data" / "interfoam_slope.py"
+_spec = importlib.util.spec_from_file_location("interfoam_slope_under_test", _PATH)
+ifs = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(ifs)
+
+MESHES = ifs.CONVERGENCE_MESHES
+BLOCK_AREA = ifs.BLOCK_H * ifs.BLOCK_B      # 10 mm x 50 mm = 5e-4 m2
+
+
+@pytest.mark.parametrize("mesh", MESHES)
+def test_provenance_header(mesh):
+    attrs, front = ifs.load_front(mesh)
+    for key in ("code", "mesh", "schemes", "tolerances", "contact_angle", "air", "boundaries",
+                "time_step", "wall_time_s", "steps", "date", "command", "front_definition"):
+        assert attrs.get(key), key
+    assert "v1912" in attrs["code"] and "interFoam" in attrs["code"]
+    assert "90-degree" in attrs["contact_angle"]
+    assert float(attrs["wall_time_s"]) > 0 and int(attrs["steps"]) > 0
+    assert list(front.columns[:3]) == ["t", "x_front", "L"]
+
+
+@pytest.mark.parametrize("mesh", MESHES)
+def test_oil_area_conserved_in_the_stored_profiles(mesh):
+    """The integral of h(x) over the plate at each profile time is the block's 10 mm x 50 mm
+    within 0.05 % (MULES keeps alpha's volume; the measured drift is below 2e-5), and so is the
+    front file's alpha volume at every output time."""
+    _, prof = ifs.load_profiles(mesh)
+    dx = float(prof["x"].iloc[1] - prof["x"].iloc[0])
+    cols = [c for c in prof.columns if c.startswith("h_")]
+    assert cols == ["h_0.5", "h_1", "h_1.5", "h_2", "h_2.5"]
+    for c in cols:
+        assert abs(prof[c].sum() * dx / BLOCK_AREA - 1.0) < 5e-4, c
+    _, front = ifs.load_front(mesh)
+    assert np.all(np.abs(front["oil_area"] / BLOCK_AREA - 1.0) < 5e-4)
+
+
+@pytest.mark.parametrize("mesh", MESHES)
+def test_front_monotone_in_time_and_never_at_the_far_end(mesh):
+    _, front = ifs.load_front(mesh)
+    t, L = front["t"].to_numpy(), front["L"].to_numpy()
+    assert t[0] == 0.0 and abs(t[-1] - 2.5) < 1e-9 and len(t) == 51
+    assert abs(L[0]) < 1e-9
+    assert np.all(np.diff(L) > 0)
+    # the far wall at 0.45 m: the front stays 20 mm short of it and the last column holds no film
+    assert front["x_front"].max() < ifs.LENGTH - 0.02
+    assert front["h_far_end"].max() < 1e-3 * ifs.FRONT_THRESHOLD
+    # no oil detached ahead of the current counts: the largest-x front is the connected one
+    assert np.allclose(front["L"], front["L_connected"])
+    assert front["ahead_area"].max() < 1e-3 * BLOCK_AREA
+
+
+@pytest.mark.parametrize("mesh", MESHES)
+def test_time_step_within_the_capillary_limit(mesh):
+    attrs, _ = ifs.load_front(mesh)
+    spec = ifs.mesh_spec(mesh)
+    cap = ifs.capillary_dt(min(spec["dx"], spec["dy_film"]))
+    assert float(attrs["dt_capillary_s"]) == pytest.approx(cap, rel=1e-5)
+    # adjustableRunTime rounds the steps to a whole number per output interval, which can exceed
+    # maxDeltaT a little: m2 runs 135 steps of 3.7037e-4 s per 0.05 s against a limit of
+    # 3.6913e-4 s (+0.34 %), well inside the criterion's own O(1) constant
+    assert float(attrs["dt_max_s"]) <= cap * 1.01
+    assert float(attrs["max_courant"]) <= 1.1 * ifs.MAX_CO   # adjustTimeStep overshoots by a little
+    assert float(attrs["max_interface_courant"]) <= 1.1 * ifs.MAX_ALPHA_CO
+
+
+def test_meshes_refine_by_a_constant_ratio():
+    specs = [ifs.mesh_spec(m) for m in MESHES]
+    for a, b in zip(specs, specs[1:]):
+        assert a["dx"] / b["dx"] == pytest.approx(ifs.REFINEMENT_RATIO)
+        assert a["dy_film"] / b["dy_film"] == pytest.approx(ifs.REFINEMENT_RATIO)
+    # the block's edges x = 50 mm and y = 10 mm are cell faces on every mesh
+    for s in specs:
+        assert (ifs.BLOCK_B / s["dx"]) == pytest.approx(round(ifs.BLOCK_B / s["dx"]))
+
+
+def test_fronts_ordered_by_the_mesh():
+    """L on the three meshes: the finer the mesh, the shorter the front, at 2.5 s and at every
+    output time from 0.5 s on (the differences grow with refinement: see the next test)."""
+    attrs, tab, _ = ifs.load_convergence()
+    conv = tab[tab["role"] == "convergence"]
+    assert list(conv["mesh"]) == list(MESHES)
+    fronts = [ifs.load_front(m)[1]["L"].to_numpy() for m in MESHES]
+    for m, f in zip(MESHES, fronts):
+        assert f[-1] == pytest.approx(float(conv.loc[conv["mesh"] == m, "L_end"].iloc[0]))
+    late = slice(10, None)   # t >= 0.5 s
+    assert np.all(fronts[0][late] > fronts[1][late])
+    assert np.all(fronts[1][late] > fronts[2][late])
+
+
+def test_richardson_recomputed_by_hand():
+    """The loader's observed order and extrapolation of L(2.5 s), recomputed here; an
+    extrapolation exists only if the differences shrink ((L1 - L2)/(L2 - L3) > 1)."""
+    attrs, tab, rc = ifs.load_convergence()
+    conv = tab[tab["role"] == "convergence"]
+    L1, L2, L3 = conv["L_end"]
+    r = float(attrs["refinement_ratio"])
+    assert r == 1.5
+    ratio = (L1 - L2) / (L2 - L3)
+    assert rc["ratio"] == pytest.approx(ratio, rel=1e-12)
+    assert rc["converging"] == (ratio > 1.0) == (attrs["converging"] == "True")
+    if ratio > 0:
+        p = math.log(ratio) / math.log(r)
+        assert rc["order"] == pytest.approx(p, rel=1e-12)
+        assert float(attrs["observed_order"]) == pytest.approx(p, rel=1e-5)
+    if ratio > 1.0:
+        L_inf = L3 + (L3 - L2) / (r ** p - 1.0)
+        assert rc["extrapolated"] == pytest.approx(L_inf, rel=1e-12)
+        assert float(attrs["richardson_L_end_m"]) == pytest.approx(L_inf, rel=1e-5)
+    else:
+        assert math.isnan(rc["extrapolated"]) and attrs["richardson_L_end_m"] == "nan"
+
+
+def test_richardson_on_an_exact_power_law():
+    f = lambda h: 0.33 + 0.02 * h ** 1.7
+    rc = ifs.richardson(f(1.5 ** 2), f(1.5), f(1.0), r=1.5)
+    assert rc["converging"] and rc["order"] == pytest.approx(1.7)
+    assert rc["extrapolated"] == pytest.approx(0.33)
+    # growing differences: an (negative) order, no extrapolation
+    g = lambda h: 0.33 - 0.02 * h ** -1.0
+    rg = ifs.richardson(g(1.5 ** 2), g(1.5), g(1.0), r=1.5)
+    assert not rg["converging"] and rg["order"] == pytest.approx(-1.0) and math.isnan(rg["extrapolated"])

@@ -89,7 +89,7 @@ MESHES = {
 }
 REFINEMENT_RATIO = 1.5
 CONVERGENCE_MESHES = ("m1", "m2", "m3")
-DIAGNOSTIC_RUNS = ("m1_halfdt", "m2_halfdt", "m1x", "m1y")
+DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45")
 
 SCHEMES = {
     "ddt": "Euler",
@@ -114,14 +114,24 @@ TOLERANCES = {
 
 def mesh_spec(name: str) -> dict:
     """The mesh of run ``name``: a key of MESHES, or one with the suffix ``_halfdt`` (the same
-    mesh with maxCo, maxAlphaCo and maxDeltaT halved: the time-step check)."""
+    mesh with maxCo, maxAlphaCo and maxDeltaT halved: the time-step check) or ``_ca45`` (a
+    45-degree static contact angle on the walls instead of the neutral wall: a diagnostic of
+    the air the advancing front traps under the oil, not the case's physics)."""
     base, _, variant = name.partition("_")
-    if variant not in ("", "halfdt"):
+    if variant not in ("", "halfdt", "ca45", "m3dt"):
         raise ValueError(f"unknown run {name!r}")
     nb, n1, n2, n3 = MESHES[base]
     nx = int(round(nb * LENGTH / BLOCK_B))
+    dx, dy = LENGTH / nx, Y_FILM / n1
+    factor = {"halfdt": 0.5, "m3dt": _m3_dt() / capillary_dt(min(dx, dy))}.get(variant, 1.0)
     return {"name": name, "mesh": base, "nx": nx, "ny": (n1, n2, n3), "cells": nx * (n1 + n2 + n3),
-            "dx": LENGTH / nx, "dy_film": Y_FILM / n1, "dt_factor": 0.5 if variant == "halfdt" else 1.0}
+            "dx": dx, "dy_film": dy, "dt_factor": factor,
+            "contact_angle_deg": 45.0 if variant == "ca45" else None}
+
+
+def _m3_dt() -> float:
+    nb, n1, _, _ = MESHES["m3"]
+    return capillary_dt(min(BLOCK_B / nb, Y_FILM / n1))
 
 
 def capillary_dt(dx_min: float) -> float:
@@ -191,7 +201,9 @@ def _dictionaries(spec: dict) -> dict[str, str]:
                          "        type fixedFluxPressure;\n        value uniform 0;\n",
                          "        type totalPressure;\n        p0 uniform 0;\n        value uniform 0;\n")
     d["0/alpha.water"] = field("volScalarField", "alpha.water", "[0 0 0 0 0 0 0]", "uniform 0",
-                               "        type zeroGradient;\n",
+                               "        type zeroGradient;\n" if spec["contact_angle_deg"] is None else
+                               ("        type constantAlphaContactAngle;\n"
+                                f"        theta0 {spec['contact_angle_deg']:g};\n        limit gradient;\n        value uniform 0;\n"),
                                "        type inletOutlet;\n        inletValue uniform 0;\n        value uniform 0;\n")
     d["constant/g"] = (_header("uniformDimensionedVectorField", "g", "constant")
                        + "dimensions      [0 1 -2 0 0 0 0];\n"
@@ -356,6 +368,7 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
     case = root / name
     spec = mesh_spec(name)
     x, ix, area, yc = columns(case, spec)
+    wall_row = yc < spec["dy_film"]          # the cells on the plate
     rows, profiles = [], {}
     for tname in _times(case):
         t = float(tname)
@@ -370,7 +383,13 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
         while j + 1 < len(x) and above[j + 1]:
             j += 1
         xc = _front(x[: j + 1], h[: j + 1], FRONT_THRESHOLD)
+        # air in the plate's cell row under the film (h > 1 mm): the advancing front traps some
+        a_wall = np.zeros(spec["nx"])
+        a_wall[ix[wall_row]] = a[wall_row]
+        under = h > 1e-3
+        wall_air = float(np.mean(1.0 - a_wall[under]) * spec["dy_film"]) if under.any() else 0.0
         rows.append({"t": t, "x_front": xf, "L": xf - BLOCK_B, "L_5pct": xf5 - BLOCK_B, "L_connected": xc - BLOCK_B,
+                     "wall_air": wall_air, "wall_alpha_min": float(a_wall[under].min()) if under.any() else 1.0,
                      "oil_area": float(np.sum(a * area)), "ahead_area": float(np.sum(h[j + 1:]) * spec["dx"]),
                      "alpha_min": float(a.min()), "alpha_max": float(a.max()),
                      "h_far_end": float(h[-1]), "oil_above_y": float(np.max(yc[a > 1e-3])) if np.any(a > 1e-3) else 0.0})
@@ -398,11 +417,13 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
                  f"(largest cell {np.max(np.diff(y_edges)) * 1e3:.3g} mm); blockMesh"),
         "boundaries": ("plate y = 0, back wall x = 0, far wall x = L: noSlip, p_rgh fixedFluxPressure; "
                        "top y = H: open atmosphere, p_rgh totalPressure p0 0, U pressureInletOutletVelocity, alpha inletOutlet (inlet 0)"),
-        "contact_angle": "alpha.water zeroGradient on every wall: interFoam's neutral wall, a 90-degree contact angle (no contact-angle model, no hysteresis)",
+        "contact_angle": ("alpha.water zeroGradient on every wall: interFoam's neutral wall, a 90-degree contact angle (no contact-angle model, no hysteresis)"
+                          if spec["contact_angle_deg"] is None else
+                          f"DIAGNOSTIC, not the case: constantAlphaContactAngle theta0 {spec['contact_angle_deg']:g} deg (limit gradient) on every wall"),
         "schemes": "; ".join(f"{k} {v}" for k, v in SCHEMES.items()),
         "tolerances": "; ".join(f"{k}: {v}" for k, v in TOLERANCES.items()),
-        "time_step": (f"adjustable, maxCo {MAX_CO * f:g}, maxAlphaCo {MAX_ALPHA_CO * f:g}, maxDeltaT {dtcap * f:.4g} s = "
-                      f"{'half ' if f < 1 else ''}the capillary limit "
+        "time_step": (f"adjustable, maxCo {MAX_CO * f:.4g}, maxAlphaCo {MAX_ALPHA_CO * f:.4g}, maxDeltaT {dtcap * f:.4g} s = "
+                      f"{'%.4g x ' % f if f < 1 else ''}the capillary limit "
                       f"sqrt((rho1+rho2) dx^3/(4 pi sigma)) at the smallest cell ({min(spec['dx'], spec['dy_film']) * 1e3:.4g} mm); "
                       f"dt used {st['dt'].min():.3g}..{st['dt'].max():.3g} s (mean {st['dt'].mean():.3g}); "
                       f"max Courant {st['co'].max():.3g}, max interface Courant {st['aco'].max():.3g}"),
@@ -419,6 +440,8 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
                              f"(1 % of H): i the last such column, x_front = its left face + dx min(1, h_i/h_(i-1)) (its oil laid at the thickness behind it; a sharp edge on a face gives the face); L = x_front - {BLOCK_B:g} m; L_5pct at h = {FRONT_THRESHOLD_ALT * 1e3:g} mm; "
                              "L_connected: the end of the run of columns above the threshold that holds the thickest column (differs from L if oil lies ahead)"),
         "columns": ("t [s], x_front [m], L [m], L_5pct [m], L_connected [m], oil_area [m2] (sum alpha dV / depth; block 5e-4), "
+                    "wall_air [m] (mean over the columns with h > 1 mm of (1 - alpha) in the plate's cell row, times its height: "
+                    "the air the advancing front traps under the oil, as a layer thickness), wall_alpha_min (the least alpha there), "
                     "ahead_area [m2] (oil beyond the connected front), alpha_min, alpha_max, h_far_end [m] (h in the last column), "
                     "oil_above_y [m] (highest cell centre with alpha > 1e-3)"),
     }

@@ -47,3 +47,20 @@ def test_huppert_metric_is_reference_formula(short_slope):
     A = np.count_nonzero(ds["kind"].values == 0) * float(ds.attrs["spacing_m"]) ** 2
     xn = (9 * A ** 2 * 9.8 * math.sin(math.radians(19.5)) / (4 * 98.0e-6) * t[-1]) ** (1 / 3)
     assert float(ds["huppert_rel_dev_final"]) == pytest.approx((xf[-1] - xn) / xn, rel=1e-9)
+
+
+def test_the_navier_stokes_gate_holds_at_its_point_only_and_can_fail():
+    """The gate on the deviation from the interFoam front applies at 19.5 degrees, d = 0.5 mm,
+    the guard's dt (the default matrix's point) and nowhere else, and fails on the lead of the
+    coarser d = 1 mm run (+28 %) as it would on a 0.5 mm front that far ahead."""
+    from sphbench.cases import load_case
+    from sphbench.runner import evaluate_gates
+
+    case = load_case("slope")
+    runs = {r.parameters["theta_deg"]: r for r in case.runs({"paper_dt": 0})}
+    def ns_gates(run, value):
+        return [g for g in evaluate_gates(case, {"ns_rel_dev_final": value}, run) if g["metric"] == "ns_rel_dev_final"]
+    assert [g["passed"] for g in ns_gates(runs[19.5], 0.172)] == [True, True]
+    assert not all(g["passed"] for g in ns_gates(runs[19.5], 0.282))
+    assert not all(g["passed"] for g in ns_gates(runs[19.5], -0.01))
+    assert ns_gates(runs[12.7], float("nan")) == []

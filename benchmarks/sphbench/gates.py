@@ -127,8 +127,9 @@ def checked_metrics(case, run=None) -> dict[str, str]:
             continue
         sides.setdefault(g["metric"], set()).update(k for k in ("max", "min") if k in g)
     out = {m: "away" if s == {"max", "min"} else "up" if "max" in s else "down" for m, s in sides.items()}
-    if case.primary_metric:
-        out.setdefault(case.primary_metric, "up")
+    limited = [g for g in case.gates if g["metric"] == case.primary_metric and "where" in g]
+    if case.primary_metric and not (limited and not any(gate_applies(g, run) for g in limited)):
+        out.setdefault(case.primary_metric, "up")     # (not where its gates say it does not exist)
     return out
 
 

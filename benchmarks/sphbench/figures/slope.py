@@ -100,6 +100,7 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
     cmap = plt.get_cmap("plasma")
     results = sorted(results, key=lambda r: (_theta_deg(r[0]), -float(r[0].attrs["spacing_m"])))
     thetas = sorted({_theta_deg(ds) for ds, _ in results})
+    drawn_ns = set()
     for ds, run in results:
         s = slope_metrics.setup(ds, run)
         t, xf = slope_metrics.front_series(ds)
@@ -116,6 +117,11 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
             lub = lubrication_front(ds)
             if lub is not None:
                 ax.plot(lub[0], lub[1] * 1e3, ":", color=c, lw=1.2, label=f"lubrication from the release {th:g} deg")
+        ns = slope_metrics.ns_front(s, run.geometry["fluid"][0]) if "heat_conduction" not in run.physics["modules"] else None
+        if ns is not None and th not in drawn_ns:
+            drawn_ns.add(th)
+            ax.plot(ns[0], ns[1] * 1e3, "-", color="k", lw=0.9, alpha=0.8,
+                    label=f"Navier-Stokes (interFoam, mesh {slope_metrics.NS_MESH}) {th:g} deg")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("L = front - tank exit [mm]")
     ax.set_xlim(left=0)
@@ -123,6 +129,45 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=1 if len(thetas) == 1 else 2, loc="upper left")
     ax.set_title(title or "slope: front L(t) against Huppert's similarity solution", fontsize=10)
+    return _save(fig, path)
+
+
+def film_profile(ds: xr.Dataset, t: float, bin_spacings: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """(x, h): the SPH film's thickness along the plate at the frame nearest ``t``, the fluid
+    particles' area (N d^2) per bin of ``bin_spacings`` spacings, over the bin's length."""
+    f = fluid(ds)
+    d = float(ds.attrs["spacing_m"])
+    k = int(np.argmin(np.abs(ds["time"].values - t)))
+    x = f["x"].values[k]
+    w = bin_spacings * d
+    edges = np.arange(0.0, float(np.nanmax(x)) + 2 * w, w)
+    count, _ = np.histogram(x, bins=edges)
+    return 0.5 * (edges[1:] + edges[:-1]), count * d * d / w
+
+
+def film_against_ns(results: list[tuple[xr.Dataset, object]], path: Path, t: float = 2.5) -> Path | None:
+    """h(x) at ``t`` of every run that has a Navier-Stokes reference, over the reference's."""
+    from sphbench.reference_data import interfoam_slope as ns
+
+    sel = [(ds, run) for ds, run in results if slope_metrics.ns_front(slope_metrics.setup(ds, run),
+                                                                       run.geometry["fluid"][0]) is not None
+           and "heat_conduction" not in run.physics["modules"]]
+    if not sel:
+        return None
+    fig, ax = plt.subplots(figsize=(6.8, 3.6))
+    _, prof = ns.load_profiles(slope_metrics.NS_MESH)
+    column = f"h_{t:g}"
+    ax.plot(prof["x"] * 1e3, prof[column] * 1e3, "k-", lw=1.2, label=f"Navier-Stokes (interFoam, mesh {slope_metrics.NS_MESH})")
+    for ds, _ in sorted(sel, key=lambda p: -float(p[0].attrs["spacing_m"])):
+        x, h = film_profile(ds, t)
+        ax.plot(x * 1e3, h * 1e3, lw=1.0, label=f"SPH d = {float(ds.attrs['spacing_m']) * 1e3:g} mm ({', '.join(_method(ds))})")
+    ax.set_xlabel("x along the plate from the back wall [mm]")
+    ax.set_ylabel("film thickness h [mm]")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(f"slope 19.5 deg: film profile at t = {t:g} s", fontsize=10)
     return _save(fig, path)
 
 
@@ -252,7 +297,14 @@ def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, 
     if len({float(ds.attrs["spacing_m"]) for ds, _ in res}) > 1:
         figs.append((front_against_huppert(res, out / "slope_front_L_resolution.png",
                                            "slope 19.5 deg: L(t) at every spacing"),
-                     "front L(t) at 19.5 deg at every spacing run (solid: the seed's 0.5 mm; dotted: coarser; dash-dot: finer)"))
+                     "front L(t) at 19.5 deg at every spacing run (solid: the seed's 0.5 mm; dotted: coarser; dash-dot: "
+                     "finer), with the Navier-Stokes reference (black: interFoam's finest mesh), Huppert (dashed) and "
+                     "the lubrication model (dotted)"))
+    profile = film_against_ns(res, out / "slope_film_profile_19.5deg.png")
+    if profile is not None:
+        figs.append((profile, "film thickness h(x) at t = 2.5 s at 19.5 deg: each SPH spacing (particle area per "
+                              "2-spacing bin) over the Navier-Stokes reference's (interFoam: the oil volume fraction "
+                              "summed across the plate)"))
     walls = [(ds, r) for ds, r in every if abs(_theta_deg(ds) - 19.5) < 1e-9 and rule(ds) == 0]
     if len({wall_treatment(ds) for ds, _ in walls}) > 1:
         figs.append((fronts_by_wall_treatment(walls, out / "slope_front_L_walls.png",

@@ -27,6 +27,11 @@ Metrics
   thickness_over_capillary_length  h_N / sqrt(gamma / (rho g))
   thickness_over_spacing        h_N / d: how many particles resolve the film at the end
   wall_crossings                fluid particles that crossed the plate or a wall
+  ns_rel_dev_final              (L - L_NS) / L_NS at the end against the Navier-Stokes (interFoam,
+                                VOF) reference on its finest mesh (``reference_data.interfoam_slope``)
+                                where one exists (the case's block, oil and gravity at 19.5 degrees;
+                                NaN elsewhere: the gate on it says ``where``)
+  ns_rms_rel_dev                RMS of (L - L_NS) / L_NS over the fit window, the same runs
 """
 from __future__ import annotations
 
@@ -54,6 +59,8 @@ NAMES = frozenset({
     "front_speed_ratio_late_to_early",
     "huppert_rel_dev_final",
     "huppert_rms_rel_dev",
+    "ns_rel_dev_final",
+    "ns_rms_rel_dev",
     "reynolds_final",
     "slope_ratio_final",
     "thickness_over_capillary_length",
@@ -82,6 +89,25 @@ def setup(ds, run) -> dict:
         "g": float(run.physics["gravity"]),
         "exit_x": _value(run.case.metrics.get("exit_x", 0.0), run),
     }
+
+
+#: the interFoam mesh the SPH fronts are compared with (the finest of its three)
+NS_MESH = "m3"
+
+
+def ns_front(s: dict, block: dict) -> tuple[np.ndarray, np.ndarray] | None:
+    """(t, L) of the Navier-Stokes reference for the flow of ``setup``'s numbers ``s`` and the
+    case's fluid ``block``, or None where none was computed (another angle, block, oil or g)."""
+    from sphbench.reference_data import interfoam_slope as ns
+
+    same = (abs(math.degrees(s["theta"]) - ns.THETA_DEG) < 1e-9 and abs(s["g"] - ns.G) < 1e-12
+            and abs(s["nu"] - ns.NU_OIL) < 1e-12 and abs(s["rho"] - ns.RHO_OIL) < 1e-9
+            and abs(float(block["size"][0]) - ns.BLOCK_B) < 1e-12 and abs(float(block["size"][1]) - ns.BLOCK_H) < 1e-12
+            and abs(s["exit_x"] - ns.BLOCK_B) < 1e-12)
+    if not same:
+        return None
+    _, table = ns.load_front(NS_MESH)
+    return table["t"].to_numpy(), table["L"].to_numpy()
 
 
 def front_series(ds) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +146,20 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     val = huppert.validity(end, s["area"], s["nu"], s["theta"], s["g"])
     h_n = float(huppert.front_height(end, s["area"], s["nu"], s["theta"], s["g"]))
     lc = math.sqrt(s["gamma"] / (s["rho"] * s["g"]))
+    isothermal = "heat_conduction" not in run.physics.get("modules", [])     # the reference is isothermal
+    ns = ns_front(s, run.geometry["fluid"][0]) if isothermal else None
+    if ns is not None and end <= ns[0][-1] + 1e-9:
+        L = xf - s["exit_x"]
+        L_ns = np.interp(t, *ns)
+        ns_final = float((L[-1] - L_ns[-1]) / L_ns[-1])
+        ns_rms = float(np.sqrt(np.mean(((L[sel] - L_ns[sel]) / L_ns[sel]) ** 2)))
+        ns_doc = f"interFoam mesh {NS_MESH}, L_NS = {L_ns[-1] * 1e3:.4g} mm at t = {end:g} s"
+    else:
+        ns_final = ns_rms = float("nan")
+        ns_doc = "no Navier-Stokes reference for this flow (only 19.5 degrees, the case's block and oil)"
     return {
+        "ns_rel_dev_final": (ns_final, "1", f"(L - L_NS) / L_NS at the end; {ns_doc}"),
+        "ns_rms_rel_dev": (ns_rms, "1", f"RMS (L - L_NS) / L_NS over [{t0:g}, {t1:g}] s; {ns_doc}"),
         "front_L_final_m": (float(xf[-1] - s["exit_x"]), "m", f"L = front - tank exit (x = {s['exit_x']:g} m) at t = {end:g} s"),
         "huppert_rel_dev_final": (float((xf[-1] - xn_end) / xn_end), "1",
                                   f"(x_f - x_N) / x_N at t = {end:g} s, x_N = {xn_end:.4g} m from the back wall"),

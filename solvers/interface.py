@@ -299,6 +299,11 @@ class Backend:
     #: whether the case's ``numerics.dt`` sets (or caps) the backend's time step; the
     #: stability study's dt sweeps skip a backend that chooses its own (an external solver)
     follows_case_dt: bool = True
+    #: options (``"name"``: any value other than the default) or option values
+    #: (``"name=value"``) kept for experiments only, each with the measured reason it is not
+    #: the default; ``sphbench backends`` lists them apart and a result made with one names it
+    #: (``experimental_options_used``)
+    experimental_options: Mapping[str, str] = {}
 
     def run(self, scene: Scene, progress: ProgressCallback | None = None) -> RunOutput:  # pragma: no cover
         raise NotImplementedError
@@ -326,6 +331,19 @@ class Backend:
         """Why this backend cannot continue ``scene`` from a :class:`ResumeState` (None when it
         can).  The default refuses: a backend that honours ``scene.resume`` says so."""
         return f"backend '{self.name}' cannot resume a run (it does not read Scene.resume)"
+
+
+def experimental_used(backend, options: Mapping[str, object]) -> list[str]:
+    """The entries of ``backend.experimental_options`` that ``options`` (resolved) set."""
+    used = []
+    defaults = {k: v[0] for k, v in getattr(backend, "options", {}).items()}
+    for entry in getattr(backend, "experimental_options", {}):
+        name, _, value = entry.partition("=")
+        if name not in options:
+            continue
+        if (str(options[name]) == value) if value else options[name] != defaults.get(name):
+            used.append(entry)
+    return used
 
 
 def contract(backend, method: str):

@@ -290,3 +290,19 @@ def test_the_contract_gives_a_duck_typed_backend_the_base_class_defaults():
         contract(duck, "resolved_options")(Scene())
     with pytest.raises(ValueError):
         contract(duck, "run")
+
+
+def test_experimental_options_are_named_with_their_reason_and_detected():
+    """isph-numba lists the option values kept for experiments, each with its measured reason,
+    and ``experimental_used`` finds the ones a run's resolved options set."""
+    from sphbench.solvers.interface import experimental_used
+    from sphbench.solvers.isph_numba.backend import ISPHNumba
+
+    b = ISPHNumba()
+    assert all(len(reason) > 20 for reason in b.experimental_options.values())
+    for entry in b.experimental_options:
+        name, _, value = entry.partition("=")
+        assert name in b.options
+    assert experimental_used(b, {"surface_density": "rho0", "capillary_force": "surface-energy"}) == [
+        "surface_density=rho0"]
+    assert experimental_used(b, {"surface_density": "interior-mean", "capillary_wall_normal": "support"}) == []

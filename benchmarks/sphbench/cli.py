@@ -109,6 +109,8 @@ def cmd_backends(args) -> int:
             for opt, (default, doc) in getattr(b, "options", {}).items():
                 shown = "(set by the variant)" if default is None else repr(default)
                 print(f"  option {opt} = {shown}: {doc}")
+            for entry, reason in getattr(b, "experimental_options", {}).items():
+                print(f"  experimental {entry}: {reason}")
         except BackendError as exc:
             print(f"{name} ({origin}): unavailable: {exc}")
     return 0

@@ -27,7 +27,7 @@ from pathlib import Path
 import xarray as xr
 
 from sphbench.solvers import registry
-from sphbench.solvers.interface import (BackendOptionError, contract, RunInterrupted, RunOutput, SimulationBlowUp,
+from sphbench.solvers.interface import (BackendOptionError, contract, experimental_used, RunInterrupted, RunOutput, SimulationBlowUp,
                                         check_supported)
 
 from . import metrics as metric_modules
@@ -195,7 +195,8 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
     options = dict(run.case.backend_options.get(backend.name, {}))
     scene = build_scene(run, options)
     check_supported(backend, scene)          # refuse before anything runs
-    contract(backend, "resolved_options")(scene)      # option errors before anything runs
+    resolved = contract(backend, "resolved_options")(scene)      # option errors before anything runs
+    experimental = experimental_used(backend, resolved)
     key = run_key(run, backend.name, backend.version, options)
     path = result_path(run, backend.name, key, out_dir)
     check_writable(path.parent)              # a read-only or full folder, before computing
@@ -259,6 +260,7 @@ def run_one(run: RunSpec, backend_name: str | None = None, out_dir: Path | None 
         "case_description": run.case.description, "reference": run.case.reference,
         "resolved_parameters": run.resolved(), "sweep_point": run.sweep_point,
         "backend": backend.name, "backend_version": backend.version, "backend_options": options,
+        "experimental_options_used": ", ".join(experimental) or "none",
         "run_key": key, "source_hash": sources, "status": status, "status_message": message,
         "wall_time_s": wall, "compile_time_s": compile_time, "steps": int(out.info.get("steps", len(out.step_times))),
         "spacing_m": scene.spacing, "kernel_scale_m": scene.hk, "wall_layers": scene.wall_layers,

@@ -103,6 +103,23 @@ class ISPHNumba(Backend):
         "thermal_dt_factor": (0.1, "C of the explicit conduction limit dt <= C rho c h_k^2 / k (sub-steps if needed)"),
     }
 
+    #: kept for experiments, not for results (measured; docs/surface_tension.md has the tables)
+    experimental_options = {
+        "surface_density=rho0": "hydrostatic tank at 20: the correction stops at its 500-iteration cap at t = 0.37 s "
+                                "(54 particles beyond the 1 % tolerance); the default interior-mean gives a pressure "
+                                "L2 of 0.45 %",
+        "capillary_force=kernel-gradient": "water drop: mode-2 period +73 % at R0 = 10 d, a particle ejected at 20 d; "
+                                           "74 degrees on a neutral wall; the slope at d = 0.25 mm blew up at 0.48 s",
+        "capillary_force=layer": "drop at rest: pressure jump -10.3 % at R0 = 20 d; mode-2 period +20 % with a growing "
+                                 "amplitude at 10 d; 44-48 degrees on a neutral wall",
+        "capillary_chain_ends=free": "the sessile half-drop spreads to 54 degrees on a neutral wall",
+        "capillary_wall_normal=near": "the former default: the sessile half-drop's contact angle creeps -8.6 degrees "
+                                      "at 20 d (-1.9 with 'support')",
+        "capillary_net_force=remove": "free liquid bodies only, and the default surface-energy force is pairwise (no "
+                                      "net force on a closed surface): it removes nothing there; no case, test or "
+                                      "variant uses it",
+    }
+
     def resolved_options(self, scene: Scene) -> dict:
         given = dict(scene.backend_options)
         unknown = sorted(set(given) - set(self.options))

@@ -1,7 +1,16 @@
 """An independent Navier-Stokes reference for the seed's slope flow (benchmarks/cases/slope.toml):
 the 10 mm x 50 mm block of silicone oil KF-96-100cs released against the back wall of a plate
 at 19.5 degrees, computed with OpenFOAM's two-phase VOF solver ``interFoam`` (Debian's package,
-v1912), on three meshes with a constant refinement ratio.
+v1912), on two families of three meshes refined by a constant ratio of 1.5.
+
+What it found (the data files and ``interfoam_slope_convergence.csv`` hold the numbers): the
+advancing front, a moving contact line at 90 degrees on a no-slip plate at capillary numbers of
+0.2-2, leaves air in the plate's cell row under the oil (``wall_air``: a few to 100 micrometres
+as a layer), which lubricates the plate and lengthens the front.  How much depends on the wall
+cells' shape and size and on the time step: on cells 2.27 times longer than high (family m) the
+front shortens with refinement by growing steps (no convergence seen); on near-square cells
+(family a, 1.14) it settles within 0.5 mm, oscillating (no observed order).  The two finest
+meshes differ by 2.3 %.  Neither the SPH case (no air) nor lubrication theory has this air.
 
 This one module does everything: it writes an interFoam case from parameters (every dictionary
 is generated here), runs it serially (blockMesh, setFields, interFoam; restarting from the last
@@ -86,10 +95,19 @@ MESHES = {
     # diagnostics of the convergence: m1 refined along the plate only (m3's dx) and across it only (m3's y)
     "m1x": (99, 8, 8, 4),
     "m1y": (44, 18, 18, 9),
+    # a second family with near-square cells on the plate (dx / dy = 1.14 instead of 2.27), refined by 1.5:
+    # m1x showed the elongated cells trap more air under the advancing front
+    "a1": (44, 4, 4, 4),
+    "a2": (66, 6, 6, 6),
+    "a3": (99, 9, 9, 9),
 }
 REFINEMENT_RATIO = 1.5
-CONVERGENCE_MESHES = ("m1", "m2", "m3")
-DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45")
+#: two families of three meshes refined by REFINEMENT_RATIO: "m" (cells on the plate 2.27 times longer
+#: than high) and "a" (1.14); REFERENCE_FAMILY is the one the loader returns by default
+FAMILIES = {"m": ("m1", "m2", "m3"), "a": ("a1", "a2", "a3")}
+REFERENCE_FAMILY = "a"
+CONVERGENCE_MESHES = FAMILIES[REFERENCE_FAMILY]
+DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45", "a3_halfdt")
 
 SCHEMES = {
     "ddt": "Euler",
@@ -498,39 +516,51 @@ def richardson(f1: float, f2: float, f3: float, r: float = REFINEMENT_RATIO) -> 
 
 def write_convergence(out_dir: Path = HERE) -> None:
     rows = []
-    names = list(CONVERGENCE_MESHES) + [n for n in DIAGNOSTIC_RUNS if (out_dir / f"interfoam_slope_{n}_front.csv").exists()]
+    names = [n for fam in FAMILIES.values() for n in fam]
+    names += [n for n in DIAGNOSTIC_RUNS if (out_dir / f"interfoam_slope_{n}_front.csv").exists()]
     for name in names:
         attrs, front = _read(out_dir / f"interfoam_slope_{name}_front.csv")
         spec = mesh_spec(name)
         end = front.iloc[-1]
-        rows.append({"mesh": name, "role": "convergence" if name in CONVERGENCE_MESHES else "diagnostic",
+        family = next((k for k, v in FAMILIES.items() if name in v), "diagnostic")
+        rows.append({"mesh": name, "family": family,
                      "cells": spec["cells"], "dx_mm": spec["dx"] * 1e3, "dy_plate_mm": spec["dy_film"] * 1e3,
                      "dt_max_s": float(attrs["dt_max_s"]), "t_end": end["t"], "L_end": end["L"], "L_5pct_end": end["L_5pct"],
-                     "steps": int(attrs["steps"]), "wall_time_s": float(attrs["wall_time_s"])})
+                     "wall_air_end_um": end["wall_air"] * 1e6, "steps": int(attrs["steps"]), "wall_time_s": float(attrs["wall_time_s"])})
     tab = pd.DataFrame(rows)
-    conv = tab[tab["role"] == "convergence"]
-    rc = richardson(*conv["L_end"])
-    r5 = richardson(*conv["L_5pct_end"])
     head = {
         "title": f"interFoam reference of the seed's slope flow at {THETA_DEG:g} degrees: mesh convergence of L({END_TIME:g} s)",
         "refinement_ratio": f"{REFINEMENT_RATIO:g}",
-        "converging": str(rc["converging"]),
-        "observed_order": f"{rc['order']:.6g}",
-        "richardson_L_end_m": f"{rc['extrapolated']:.6g}",
-        "gci_fine": f"{rc['gci_fine']:.6g}",
-        "converging_5pct": str(r5["converging"]),
-        "observed_order_5pct": f"{r5['order']:.6g}",
-        "richardson_L_5pct_end_m": f"{r5['extrapolated']:.6g}",
+        "reference_family": REFERENCE_FAMILY,
+    }
+    for fam in FAMILIES:
+        conv = tab[tab["family"] == fam]
+        rc = richardson(*conv["L_end"])
+        r5 = richardson(*conv["L_5pct_end"])
+        head.update({
+            f"{fam}_converging": str(rc["converging"]),
+            f"{fam}_observed_order": f"{rc['order']:.6g}",
+            f"{fam}_richardson_L_end_m": f"{rc['extrapolated']:.6g}",
+            f"{fam}_gci_fine": f"{rc['gci_fine']:.6g}",
+            f"{fam}_converging_5pct": str(r5["converging"]),
+            f"{fam}_observed_order_5pct": f"{r5['order']:.6g}",
+            f"{fam}_richardson_L_5pct_end_m": f"{r5['extrapolated']:.6g}",
+        })
+    head.update({
+        "families": ("m: m1-m3, dx/dy = 2.27 on the plate (1.136/0.5, 0.758/0.333, 0.505/0.222 mm); "
+                     "a: a1-a3, dx/dy = 1.14 (1.136/1.0, 0.758/0.667, 0.505/0.444 mm); each refined by 1.5 in x and y"),
         "method": ("p = ln((L1 - L2)/(L2 - L3))/ln r, L_inf = L3 + (L3 - L2)/(r^p - 1), GCI = 1.25 |(L3 - L2)/L3|/(r^p - 1); "
-                   "1 coarse, 3 fine (reference_data/interfoam_slope.py richardson)"),
+                   "1 coarse, 3 fine; no extrapolation unless (L1 - L2)/(L2 - L3) > 1 (reference_data/interfoam_slope.py richardson)"),
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "command": "python reference_data/interfoam_slope.py convergence",
-        "diagnostics": ("rows of role diagnostic are not in the Richardson estimate: m1_halfdt, m2_halfdt = m1, m2 with "
-                        "maxCo, maxAlphaCo and maxDeltaT halved (the time step); m1x = m1 with m3's dx (along the plate only), "
-                        "m1y = m1 with m3's cells across the plate (and so m3's capillary dt)"),
-        "columns": ("mesh, role (convergence: the three meshes of the estimate; diagnostic), cells, dx_mm, dy_plate_mm "
-                    "(the uniform cells next to the plate), dt_max_s, t_end [s], L_end [m], L_5pct_end [m], steps, wall_time_s"),
-    }
+        "diagnostics": ("rows of family diagnostic are in no estimate: <mesh>_halfdt = that mesh with maxCo, maxAlphaCo and "
+                        "maxDeltaT halved; m1_m3dt = m1 with them scaled to m3's maxDeltaT; m1x = m1 with m3's dx (along the "
+                        "plate only); m1y = m1 with m3's cells across the plate (and so m3's capillary dt); m1_ca45 = m1 with a "
+                        "45-degree static contact angle (not the case's neutral wall)"),
+        "columns": ("mesh, family (m, a or diagnostic), cells, dx_mm, dy_plate_mm (the uniform cells next to the plate), "
+                    "dt_max_s, t_end [s], L_end [m], L_5pct_end [m], wall_air_end_um (air in the plate's cell row under "
+                    "the film at the end, as a layer), steps, wall_time_s"),
+    })
     _write(out_dir / "interfoam_slope_convergence.csv", head, tab)
 
 
@@ -557,11 +587,11 @@ def load_profiles(mesh: str = "m3") -> tuple[dict, pd.DataFrame]:
     return _read(HERE / f"interfoam_slope_{mesh}_profiles.csv")
 
 
-def load_convergence() -> tuple[dict, pd.DataFrame, dict]:
-    """(header, per-mesh table, Richardson dict {order, extrapolated, gci_fine, ratio, converging}
-    of L(2.5 s) recomputed from the table: see :func:`richardson`)."""
+def load_convergence(family: str = REFERENCE_FAMILY) -> tuple[dict, pd.DataFrame, dict]:
+    """(header, table of every run, Richardson dict {order, extrapolated, gci_fine, ratio, converging}
+    of L(2.5 s) of the ``family``'s three meshes, recomputed from the table: see :func:`richardson`)."""
     attrs, tab = _read(HERE / "interfoam_slope_convergence.csv")
-    conv = tab[tab["role"] == "convergence"]
+    conv = tab[tab["family"] == family]
     return attrs, tab, richardson(*conv["L_end"], r=float(attrs["refinement_ratio"]))
 
 

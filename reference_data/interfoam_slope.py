@@ -107,6 +107,8 @@ REFINEMENT_RATIO = 1.5
 FAMILIES = {"m": ("m1", "m2", "m3"), "a": ("a1", "a2", "a3")}
 REFERENCE_FAMILY = "a"
 CONVERGENCE_MESHES = FAMILIES[REFERENCE_FAMILY]
+#: the mesh SPH is compared with: the finest of the reference family
+REFERENCE_MESH = CONVERGENCE_MESHES[-1]
 DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45", "a3_halfdt")
 
 SCHEMES = {
@@ -577,12 +579,12 @@ def _read(path: Path) -> tuple[dict, pd.DataFrame]:
     return attrs, pd.read_csv(io.StringIO(text), comment="#")
 
 
-def load_front(mesh: str = "m3") -> tuple[dict, pd.DataFrame]:
+def load_front(mesh: str = REFERENCE_MESH) -> tuple[dict, pd.DataFrame]:
     """(provenance header, table t, x_front, L, L_5pct, L_connected, oil_area, ...) of one mesh."""
     return _read(HERE / f"interfoam_slope_{mesh}_front.csv")
 
 
-def load_profiles(mesh: str = "m3") -> tuple[dict, pd.DataFrame]:
+def load_profiles(mesh: str = REFERENCE_MESH) -> tuple[dict, pd.DataFrame]:
     """(provenance header, table x, h_0.5, h_1, h_1.5, h_2, h_2.5) of one mesh [m]."""
     return _read(HERE / f"interfoam_slope_{mesh}_profiles.csv")
 

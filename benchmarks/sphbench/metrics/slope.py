@@ -91,8 +91,9 @@ def setup(ds, run) -> dict:
     }
 
 
-#: the interFoam mesh the SPH fronts are compared with (the finest of its three)
-NS_MESH = "m3"
+#: the interFoam mesh the SPH fronts are compared with: the finest of the reference family
+#: (near-square cells on the plate, whose L(2.5 s) settles within 0.5 mm: reference_data/README.md)
+NS_MESH = "a3"
 
 
 def ns_front(s: dict, block: dict) -> tuple[np.ndarray, np.ndarray] | None:

@@ -50,7 +50,7 @@ def _synthetic(scale: float) -> tuple[xr.Dataset, object]:
                      "p": (("time", "particle"), p), "rho": (("time", "particle"), np.full((nt, n), rho)),
                      "kind": ("particle", np.zeros(n, np.int8)), "mass": ("particle", np.full(n, rho * d * d))},
                     coords={"time": t_star / np.sqrt(g / H)})
-    ds.attrs.update(spacing_m=d, materials=json.dumps([{"density": rho}]), walls="[]")
+    ds.attrs.update(spacing_m=d, materials=json.dumps([{"name": "water", "density": rho, "kinematic_viscosity": 1.0e-6}]), walls="[]")
     return ds, run
 
 

@@ -81,10 +81,18 @@ SCHEMES = _ifs.SCHEMES
 TOLERANCES = _ifs.TOLERANCES
 
 
+#: diagnostic runs (not drawn): <mesh>_halfdt = that mesh with maxCo and maxAlphaCo halved (the time-step check)
+DIAGNOSTIC_RUNS = ("d20_halfdt", "d40_halfdt")
+
+
 def mesh_spec(name: str) -> dict:
-    n = MESHES[name]
+    base, _, variant = name.partition("_")
+    if variant not in ("", "halfdt"):
+        raise ValueError(f"unknown run {name!r}")
+    n = MESHES[base]
     nx, ny = int(round(LENGTH / A * n)), int(round(HEIGHT / A * n))
-    return {"name": name, "per_a": n, "nx": nx, "ny": ny, "cells": nx * ny, "dx": A / n}
+    return {"name": name, "mesh": base, "per_a": n, "nx": nx, "ny": ny, "cells": nx * ny, "dx": A / n,
+            "dt_factor": 0.5 if variant == "halfdt" else 1.0}
 
 
 def capillary_dt(dx: float) -> float:
@@ -143,7 +151,7 @@ def _dictionaries(spec: dict) -> dict[str, str]:
         + f"writeControl    adjustableRunTime;\nwriteInterval   {WRITE_INTERVAL:.9g};\npurgeWrite      0;\n"
         + "writeFormat     ascii;\nwritePrecision  8;\nwriteCompression off;\ntimeFormat      general;\n"
         + "timePrecision   8;\nrunTimeModifiable no;\nadjustTimeStep  yes;\n"
-        + f"maxCo           {MAX_CO:g};\nmaxAlphaCo      {MAX_ALPHA_CO:g};\n"
+        + f"maxCo           {MAX_CO * spec['dt_factor']:g};\nmaxAlphaCo      {MAX_ALPHA_CO * spec['dt_factor']:g};\n"
         + f"maxDeltaT       {capillary_dt(spec['dx']):.6g};\n")
     # the solver settings are the slope reference's
     slope = _ifs._dictionaries(_ifs.mesh_spec("a1"))
@@ -261,13 +269,13 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
         "air": f"rho {RHO_AIR:g} kg/m3, nu {NU_AIR:g} m2/s (no air in the SPH case); laminar",
         "gravity": f"(0, {-G:g}) m/s2",
         "domain": f"x 0..{LENGTH:.6g} m (16a), y 0..{HEIGHT:.6g} m (3a, the SPH tank's height), one cell thick (empty front and back)",
-        "mesh": f"{name}: {spec['nx']} x {spec['ny']} = {spec['cells']} square cells of a/{spec['per_a']} = {dx * 1e3:.4g} mm; blockMesh, uniform",
+        "mesh": f"{name}{' (DIAGNOSTIC: maxCo and maxAlphaCo halved)' if spec['dt_factor'] < 1 else ''}: {spec['nx']} x {spec['ny']} = {spec['cells']} square cells of a/{spec['per_a']} = {dx * 1e3:.4g} mm; blockMesh, uniform",
         "boundaries": ("floor y = 0, back wall x = 0, far wall x = 16a: noSlip, p_rgh fixedFluxPressure; "
                        "top y = 3a: open atmosphere, p_rgh totalPressure p0 0, U pressureInletOutletVelocity, alpha inletOutlet (inlet 0)"),
         "contact_angle": "alpha.water zeroGradient on every wall: interFoam's neutral wall, a 90-degree contact angle (no contact-angle model, no hysteresis)",
         "schemes": "; ".join(f"{k} {v}" for k, v in SCHEMES.items()),
         "tolerances": "; ".join(f"{k}: {v}" for k, v in TOLERANCES.items()),
-        "time_step": (f"adjustable, maxCo {MAX_CO:g}, maxAlphaCo {MAX_ALPHA_CO:g}, maxDeltaT {dtcap:.4g} s (the capillary limit "
+        "time_step": (f"adjustable, maxCo {MAX_CO * spec['dt_factor']:g}, maxAlphaCo {MAX_ALPHA_CO * spec['dt_factor']:g}, maxDeltaT {dtcap:.4g} s (the capillary limit "
                       f"sqrt((rho1+rho2) dx^3/(4 pi sigma))); dt used {st['dt'].min():.3g}..{st['dt'].max():.3g} s "
                       f"(mean {st['dt'].mean():.3g}); max Courant {st['co'].max():.3g}, max interface Courant {st['aco'].max():.3g}"),
         "steps": str(st["steps"]),

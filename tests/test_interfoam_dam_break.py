@@ -15,9 +15,10 @@ idb = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(idb)
 
 MESHES = list(idb.MESHES)
+RUNS = MESHES + list(idb.DIAGNOSTIC_RUNS)
 #: what reference_data/README.md and docs/benchmark_matrix.md state (front_rms_rel_dev against
 #: Fig. 3, no time shift), to three decimals
-DOCUMENTED_RMS = {"d10": 0.077, "d20": 0.090, "d40": 0.095}
+DOCUMENTED_RMS = {"d10": 0.077, "d20": 0.090, "d40": 0.095, "d20_halfdt": 0.094, "d40_halfdt": 0.097}
 #: the pair refined by 2 agree within this relative difference of Z at every output time
 #: (measured: 1.19 % at T = 6.1; a/10 against a/20: 2.65 %)
 PAIR_TOLERANCE = 0.015
@@ -28,7 +29,7 @@ def _experiment():
     return exp["T"].to_numpy(), exp["Z"].to_numpy()
 
 
-@pytest.mark.parametrize("mesh", MESHES)
+@pytest.mark.parametrize("mesh", RUNS)
 def test_provenance_header(mesh):
     attrs, front = idb.load_front(mesh)
     for key in ("code", "build", "case", "water", "air", "mesh", "boundaries", "contact_angle", "schemes",
@@ -37,11 +38,13 @@ def test_provenance_header(mesh):
         assert attrs.get(key), key
     assert "v1912" in attrs["code"] and "interFoam" in attrs["code"]
     assert "90-degree" in attrs["contact_angle"]
-    assert f"a/{idb.MESHES[mesh]}" in attrs["mesh"]
+    assert f"a/{idb.mesh_spec(mesh)['per_a']}" in attrs["mesh"]
+    if mesh.endswith("_halfdt"):
+        assert "DIAGNOSTIC" in attrs["mesh"] and "maxCo 0.25" in attrs["time_step"]
     assert int(attrs["steps"]) > 0 and float(attrs["wall_time_s"]) > 0
 
 
-@pytest.mark.parametrize("mesh", MESHES)
+@pytest.mark.parametrize("mesh", RUNS)
 def test_front_starts_at_the_column_and_is_monotonic(mesh):
     _, f = idb.load_front(mesh)
     assert f["t"].iloc[0] == 0.0 and f["Z"].iloc[0] == pytest.approx(1.0, abs=1e-9)
@@ -56,14 +59,14 @@ def test_front_starts_at_the_column_and_is_monotonic(mesh):
     np.testing.assert_allclose(np.diff(f["T"]), 0.05, atol=1e-5)
 
 
-@pytest.mark.parametrize("mesh", MESHES)
+@pytest.mark.parametrize("mesh", RUNS)
 def test_water_area_conserved(mesh):
     """The column's 2a^2 of water, kept by MULES to 2e-6 at every output time."""
     _, f = idb.load_front(mesh)
     np.testing.assert_allclose(f["water_area"], 2 * 0.05715 ** 2, rtol=1e-5)
     # the nose stays on the floor: the floor front and the tip (the far face of the farthest
     # wet cell in any row) within two cells (measured 0.5, 1.3 and 1.5 cells on a/10, a/20, a/40)
-    assert np.max(np.abs(f["Z_tip"] - f["Z"])) < 2.0 / idb.MESHES[mesh]
+    assert np.max(np.abs(f["Z_tip"] - f["Z"])) < 2.0 / idb.mesh_spec(mesh)["per_a"]
 
 
 def test_the_two_meshes_agree():
@@ -83,6 +86,21 @@ def test_the_two_meshes_agree():
     assert rel[coarse] < 0.6 * d12
 
 
+@pytest.mark.parametrize("mesh", ["d20", "d40"])
+def test_the_time_step_check(mesh):
+    """Halving maxCo and maxAlphaCo (0.5 to 0.25) moves the front by at most 1.5 % (measured
+    1.31 % on a/20, 0.77 % on a/40, both at the end, T = 9.45), faster: the time step is as
+    large an error as the mesh at Courant 0.5; on halved steps a/20 and a/40 agree within 0.8 %."""
+    f = idb.load_front(mesh)[1]
+    h = idb.load_front(f"{mesh}_halfdt")[1]
+    np.testing.assert_allclose(f["T"], h["T"], rtol=1e-6)
+    rel = np.abs(f["Z"] - h["Z"]) / h["Z"]
+    assert rel.max() < 0.015
+    assert h["Z"].iloc[-1] > f["Z"].iloc[-1]
+    h20, h40 = idb.load_front("d20_halfdt")[1], idb.load_front("d40_halfdt")[1]
+    assert np.max(np.abs(h20["Z"] - h40["Z"]) / h40["Z"]) < 0.008
+
+
 def _rms_by_hand(T, Z, Te, Ze, shift=0.0):
     """The RMS relative deviation recomputed here: for each experimental point inside the run's
     range, the bracketing output times by a search and a straight line between them."""
@@ -99,7 +117,7 @@ def _rms_by_hand(T, Z, Te, Ze, shift=0.0):
     return math.sqrt(float(np.mean(rels ** 2))), len(rels), float(np.mean(rels))
 
 
-@pytest.mark.parametrize("mesh", MESHES)
+@pytest.mark.parametrize("mesh", RUNS)
 def test_rms_deviation_against_martin_moyce(mesh):
     attrs, f = idb.load_front(mesh)
     Te, Ze = _experiment()

@@ -3,6 +3,12 @@ of the reference method against an experiment: the Martin & Moyce (1952) column,
 a = 2.25 in, computed with OpenFOAM's two-phase solver ``interFoam`` (Debian's package, v1912)
 on meshes of square cells refined by 2, its surge front Z(T) beside the experiment's.
 
+What it found (the headers hold the numbers): on a/10, a/20, a/40 the front deviates from
+Martin & Moyce's Fig. 3 by 7.7, 9.0, 9.5 % RMS, leading the data (no gate here); a/20 and a/40
+agree within 1.2 %; halving the Courant numbers (``_halfdt``) moves the front by 1.3 % and 0.8 %
+and gives 9.4 and 9.7 %: the converged front leads the data by about 10 % RMS, about as far as
+the SPH runs (the experiment's time origin dominates: 3.6 % with the +0.175 shift).
+
 The same pipeline as :mod:`interfoam_slope` (whose helpers it reuses): every dictionary is
 generated here, the case runs serially (blockMesh, setFields, interFoam; restarting from the last
 written time if the case exists), the front is extracted from the written alpha fields and stored

@@ -58,6 +58,11 @@ def cmd_run(args) -> int:
     if not args.all and len(runs) > 1 and not args.sweep:
         # without --all, run the first point of the sweep only
         runs = runs[:1]
+    from .provenance import oversubscription_hint
+
+    hint = oversubscription_hint()
+    if hint:
+        print(hint, file=sys.stderr)
     worst = 0
     for run in runs:
         res = run_one(run, args.backend, out_dir=args.runs_dir, progress=not args.quiet, resume=args.resume)

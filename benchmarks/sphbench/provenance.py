@@ -65,6 +65,46 @@ def _numba_threads() -> int:
         return 0
 
 
+def busy_cores(interval: float = 0.1) -> float:
+    """How many cores the machine kept busy over the next ``interval`` seconds (from
+    ``/proc/stat``; this process sleeps meanwhile, so it is other work), NaN where that file is
+    not available.  A numba parallel region waits for its slowest thread, and a thread that
+    shares a core with another process waits for the scheduler: beside one busy core, the dam
+    break at a/dx = 20 ran 2.3-2.5 s on one thread and 5.1-6.7 s on two (docs/performance.md)."""
+    import time
+
+    def sample():
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+        return sum(fields), fields[3] + (fields[4] if len(fields) > 4 else 0)   # total, idle + iowait
+
+    try:
+        t0, i0 = sample()
+        time.sleep(interval)
+        t1, i1 = sample()
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+    if t1 <= t0:
+        return float("nan")
+    return (1.0 - (i1 - i0) / (t1 - t0)) * (os.cpu_count() or 1)
+
+
+def oversubscription_hint(threads: int | None = None) -> str | None:
+    """A one-line hint when other work keeps a core busy and numba would use every core
+    (``None`` otherwise, or when the user set NUMBA_NUM_THREADS)."""
+    if "NUMBA_NUM_THREADS" in os.environ:
+        return None
+    threads = threads if threads is not None else _numba_threads()
+    busy = busy_cores()
+    if threads < 2 or not busy >= 0.5:
+        return None
+    free = max(1, int((os.cpu_count() or 1) - busy + 0.5))
+    if free >= threads:
+        return None
+    return (f"note: other work keeps {busy:.1f} of {os.cpu_count()} cores busy; numba's {threads} threads wait for "
+            f"each other on a shared core (a run can take 2-3 times longer): NUMBA_NUM_THREADS={free} is faster here")
+
+
 def environment() -> dict[str, str | int]:
     return {
         "machine_hostname": platform.node(),
@@ -75,6 +115,7 @@ def environment() -> dict[str, str | int]:
         "numpy_version": _version("numpy"),
         "numba_version": _version("numba"),
         "numba_threads": _numba_threads(),
+        "machine_busy_cores_at_start": round(busy_cores(), 2),
         "scipy_version": _version("scipy"),
         "netcdf4_version": _version("netCDF4"),
         "xarray_version": _version("xarray"),

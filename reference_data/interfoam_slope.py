@@ -10,7 +10,9 @@ as a layer), which lubricates the plate and lengthens the front.  How much depen
 cells' shape and size and on the time step: on cells 2.27 times longer than high (family m) the
 front shortens with refinement by growing steps (no convergence seen); on near-square cells
 (family a, 1.14) it settles within 0.5 mm, oscillating (no observed order).  The two finest
-meshes differ by 2.3 %.  Neither the SPH case (no air) nor lubrication theory has this air.
+meshes of the two families differ by 2.3 % (m3 319.4, a3 312.2 mm).  The time step matters more than
+the mesh in family a: a3 at dt, dt/2 and dt/4 gives 312.2, 308.3 and 306.9 mm (order 1.5, extrapolated
+306.0 mm); the reference is a3 at dt/4 (``REFERENCE_RUN``).  Neither the SPH case (no air) nor lubrication theory has this air.
 
 This one module does everything: it writes an interFoam case from parameters (every dictionary
 is generated here), runs it serially (blockMesh, setFields, interFoam; restarting from the last
@@ -107,9 +109,13 @@ REFINEMENT_RATIO = 1.5
 FAMILIES = {"m": ("m1", "m2", "m3"), "a": ("a1", "a2", "a3")}
 REFERENCE_FAMILY = "a"
 CONVERGENCE_MESHES = FAMILIES[REFERENCE_FAMILY]
-#: the mesh SPH is compared with: the finest of the reference family
+#: the finest mesh of the reference family
 REFERENCE_MESH = CONVERGENCE_MESHES[-1]
-DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45", "a3_halfdt")
+#: its time-step study (maxCo, maxAlphaCo and maxDeltaT x 1, 1/2, 1/4), refined by 2
+TIME_STEP_RUNS = (REFERENCE_MESH, f"{REFERENCE_MESH}_halfdt", f"{REFERENCE_MESH}_quarterdt")
+#: the run SPH is compared with: the reference mesh at the smallest time step
+REFERENCE_RUN = TIME_STEP_RUNS[-1]
+DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45", "a1_halfdt", "a2_halfdt", "a3_halfdt", "a3_quarterdt")
 
 SCHEMES = {
     "ddt": "Euler",
@@ -134,16 +140,17 @@ TOLERANCES = {
 
 def mesh_spec(name: str) -> dict:
     """The mesh of run ``name``: a key of MESHES, or one with the suffix ``_halfdt`` (the same
-    mesh with maxCo, maxAlphaCo and maxDeltaT halved: the time-step check) or ``_ca45`` (a
+    mesh with maxCo, maxAlphaCo and maxDeltaT halved: the time-step check; ``_quarterdt``
+    quartered, for its order) or ``_ca45`` (a
     45-degree static contact angle on the walls instead of the neutral wall: a diagnostic of
     the air the advancing front traps under the oil, not the case's physics)."""
     base, _, variant = name.partition("_")
-    if variant not in ("", "halfdt", "ca45", "m3dt"):
+    if variant not in ("", "halfdt", "quarterdt", "ca45", "m3dt"):
         raise ValueError(f"unknown run {name!r}")
     nb, n1, n2, n3 = MESHES[base]
     nx = int(round(nb * LENGTH / BLOCK_B))
     dx, dy = LENGTH / nx, Y_FILM / n1
-    factor = {"halfdt": 0.5, "m3dt": _m3_dt() / capillary_dt(min(dx, dy))}.get(variant, 1.0)
+    factor = {"halfdt": 0.5, "quarterdt": 0.25, "m3dt": _m3_dt() / capillary_dt(min(dx, dy))}.get(variant, 1.0)
     return {"name": name, "mesh": base, "nx": nx, "ny": (n1, n2, n3), "cells": nx * (n1 + n2 + n3),
             "dx": dx, "dy_film": dy, "dt_factor": factor,
             "contact_angle_deg": 45.0 if variant == "ca45" else None}
@@ -548,6 +555,17 @@ def write_convergence(out_dir: Path = HERE) -> None:
             f"{fam}_observed_order_5pct": f"{r5['order']:.6g}",
             f"{fam}_richardson_L_5pct_end_m": f"{r5['extrapolated']:.6g}",
         })
+    # the time step on the reference mesh: dt, dt/2, dt/4 (maxCo, maxAlphaCo and maxDeltaT scaled together)
+    dt_tab = tab.set_index("mesh").reindex(list(TIME_STEP_RUNS))
+    if dt_tab["L_end"].notna().all():
+        rt = richardson(*dt_tab["L_end"], r=2.0)
+        head.update({
+            "time_step_runs": " ".join(TIME_STEP_RUNS),
+            "time_step_converging": str(rt["converging"]),
+            "time_step_observed_order": f"{rt['order']:.6g}",
+            "time_step_richardson_L_end_m": f"{rt['extrapolated']:.6g}",
+            "time_step_gci_fine": f"{rt['gci_fine']:.6g}",
+        })
     head.update({
         "families": ("m: m1-m3, dx/dy = 2.27 on the plate (1.136/0.5, 0.758/0.333, 0.505/0.222 mm); "
                      "a: a1-a3, dx/dy = 1.14 (1.136/1.0, 0.758/0.667, 0.505/0.444 mm); each refined by 1.5 in x and y"),
@@ -555,8 +573,9 @@ def write_convergence(out_dir: Path = HERE) -> None:
                    "1 coarse, 3 fine; no extrapolation unless (L1 - L2)/(L2 - L3) > 1 (reference_data/interfoam_slope.py richardson)"),
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "command": "python reference_data/interfoam_slope.py convergence",
-        "diagnostics": ("rows of family diagnostic are in no estimate: <mesh>_halfdt = that mesh with maxCo, maxAlphaCo and "
-                        "maxDeltaT halved; m1_m3dt = m1 with them scaled to m3's maxDeltaT; m1x = m1 with m3's dx (along the "
+        "diagnostics": ("rows of family diagnostic are in no mesh estimate (time_step_* uses the reference mesh's "
+                        "dt, dt/2 and dt/4 rows): <mesh>_halfdt = that mesh with maxCo, maxAlphaCo and "
+                        "maxDeltaT halved (_quarterdt: quartered); m1_m3dt = m1 with them scaled to m3's maxDeltaT; m1x = m1 with m3's dx (along the "
                         "plate only); m1y = m1 with m3's cells across the plate (and so m3's capillary dt); m1_ca45 = m1 with a "
                         "45-degree static contact angle (not the case's neutral wall)"),
         "columns": ("mesh, family (m, a or diagnostic), cells, dx_mm, dy_plate_mm (the uniform cells next to the plate), "
@@ -579,12 +598,12 @@ def _read(path: Path) -> tuple[dict, pd.DataFrame]:
     return attrs, pd.read_csv(io.StringIO(text), comment="#")
 
 
-def load_front(mesh: str = REFERENCE_MESH) -> tuple[dict, pd.DataFrame]:
+def load_front(mesh: str = REFERENCE_RUN) -> tuple[dict, pd.DataFrame]:
     """(provenance header, table t, x_front, L, L_5pct, L_connected, oil_area, ...) of one mesh."""
     return _read(HERE / f"interfoam_slope_{mesh}_front.csv")
 
 
-def load_profiles(mesh: str = REFERENCE_MESH) -> tuple[dict, pd.DataFrame]:
+def load_profiles(mesh: str = REFERENCE_RUN) -> tuple[dict, pd.DataFrame]:
     """(provenance header, table x, h_0.5, h_1, h_1.5, h_2, h_2.5) of one mesh [m]."""
     return _read(HERE / f"interfoam_slope_{mesh}_profiles.csv")
 

@@ -159,3 +159,27 @@ def test_richardson_on_an_exact_power_law():
     g = lambda h: 0.33 - 0.02 * h ** -1.0
     rg = ifs.richardson(g(1.5 ** 2), g(1.5), g(1.0), r=1.5)
     assert not rg["converging"] and rg["order"] == pytest.approx(-1.0) and math.isnan(rg["extrapolated"])
+
+
+def test_time_step_study_of_the_reference_mesh_recomputed_by_hand():
+    """The reference mesh at dt, dt/2 and dt/4: the convergence file's observed order and
+    extrapolation in dt, recomputed from the three front files; the reference run is the
+    smallest dt, and the two finest meshes of the family at dt/2 agree as they do at dt."""
+    attrs, _, _ = ifs.load_convergence()
+    assert ifs.TIME_STEP_RUNS == (ifs.REFERENCE_MESH, ifs.REFERENCE_MESH + "_halfdt", ifs.REFERENCE_MESH + "_quarterdt")
+    assert ifs.REFERENCE_RUN == ifs.TIME_STEP_RUNS[-1]
+    factors = [ifs.mesh_spec(m)["dt_factor"] for m in ifs.TIME_STEP_RUNS]
+    assert factors == [1.0, 0.5, 0.25]
+    L1, L2, L3 = (float(ifs.load_front(m)[1]["L"].iloc[-1]) for m in ifs.TIME_STEP_RUNS)
+    ratio = (L1 - L2) / (L2 - L3)
+    assert attrs["time_step_runs"].split() == list(ifs.TIME_STEP_RUNS)
+    assert (attrs["time_step_converging"] == "True") == (ratio > 1.0)
+    if ratio > 1.0:
+        p = math.log(ratio) / math.log(2.0)
+        assert float(attrs["time_step_observed_order"]) == pytest.approx(p, rel=1e-5)
+        assert float(attrs["time_step_richardson_L_end_m"]) == pytest.approx(L3 + (L3 - L2) / (2 ** p - 1), rel=1e-5)
+    else:
+        assert attrs["time_step_richardson_L_end_m"] == "nan"
+    fam = ifs.FAMILIES[ifs.REFERENCE_FAMILY]
+    half = [float(ifs.load_front(m + "_halfdt")[1]["L"].iloc[-1]) for m in fam[-2:]]
+    assert abs(half[1] - half[0]) / half[1] < 0.005

@@ -4,25 +4,23 @@ shipped on its own; and the harness's modules import one another without a cycle
 from __future__ import annotations
 
 import ast
+import importlib.util
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _imports(path: Path, package: str) -> set[str]:
-    """The absolute module names ``path`` (a module of ``package``) imports, top level or not."""
+    """The absolute module names ``path`` (a module of ``package``; for an ``__init__.py``, the
+    package itself) imports, top level or not; relative imports resolved as Python does."""
     tree = ast.parse(path.read_text(), filename=str(path))
-    here = package.split(".")
-    if path.name != "__init__.py":
-        here = here + [path.stem]
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = here[: len(here) - node.level]
-                mod = ".".join(base + ([node.module] if node.module else []))
+                mod = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
             else:
                 mod = node.module or ""
             out.add(mod)
@@ -56,6 +54,10 @@ def test_the_layer_check_sees_a_forbidden_import(tmp_path):
     (pkg / "bad.py").write_text("from ...cases import load_case\nimport sphbench.runner\n")
     found = _imports(pkg / "bad.py", "sphbench.solvers.demo")
     assert "sphbench.cases" in found and "sphbench.runner" in found
+    # in a package's __init__.py the package is the anchor: two dots climb to sphbench
+    (pkg / "__init__.py").write_text("from .. import interface\nfrom ..common import kernels\nfrom ...cases import x\n")
+    found = _imports(pkg / "__init__.py", "sphbench.solvers.demo")
+    assert {"sphbench.solvers.interface", "sphbench.solvers.common.kernels", "sphbench.cases"} <= found
 
 
 def test_the_harness_has_no_import_cycle():

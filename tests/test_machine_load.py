@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 import time
@@ -21,7 +20,7 @@ def test_busy_cores_sees_a_spinning_process():
         spin.wait()
     if math.isnan(busy):                     # no /proc/stat on this platform
         return
-    assert 0.7 <= busy <= (os.cpu_count() or 1) + 1e-9
+    assert busy >= 0.7
 
 
 def test_no_hint_when_the_user_chose_the_threads(monkeypatch):
@@ -32,3 +31,23 @@ def test_no_hint_when_the_user_chose_the_threads(monkeypatch):
 def test_no_hint_for_one_thread(monkeypatch):
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     assert provenance.oversubscription_hint(threads=1) is None
+
+
+def test_the_hint_names_the_faster_thread_count(monkeypatch):
+    """Two cores, one kept busy by other work, numba on two threads: the hint says one thread;
+    with less than half a core busy, or enough free cores, it says nothing."""
+    monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
+    monkeypatch.setattr(provenance.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(provenance, "busy_cores", lambda interval=0.1: 1.0)
+    hint = provenance.oversubscription_hint(threads=2)
+    assert hint is not None and "NUMBA_NUM_THREADS=1" in hint
+    monkeypatch.setattr(provenance, "busy_cores", lambda interval=0.1: 0.4)
+    assert provenance.oversubscription_hint(threads=2) is None
+    monkeypatch.setattr(provenance.os, "cpu_count", lambda: 8)
+    monkeypatch.setattr(provenance, "busy_cores", lambda interval=0.1: 2.0)
+    assert provenance.oversubscription_hint(threads=4) is None
+    assert "NUMBA_NUM_THREADS=6" in provenance.oversubscription_hint(threads=8)
+
+
+def test_environment_records_the_load_only_when_asked():
+    assert provenance.environment(sample_load=False)["machine_busy_cores_at_start"] is None

@@ -52,7 +52,7 @@ def test_huppert_metric_is_reference_formula(short_slope):
 def test_the_navier_stokes_gate_holds_at_its_point_only_and_can_fail():
     """The gate on the deviation from the interFoam front applies at 19.5 degrees, d = 0.5 mm,
     the guard's dt (the default matrix's point) and nowhere else, and fails on the lead of the
-    coarser d = 1 mm run (+31 %) as it would on a 0.5 mm front that far ahead."""
+    coarser d = 1 mm run (+33.5 %) as it would on a 0.5 mm front that far ahead."""
     from sphbench.cases import load_case
     from sphbench.runner import evaluate_gates
 
@@ -60,23 +60,25 @@ def test_the_navier_stokes_gate_holds_at_its_point_only_and_can_fail():
     runs = {r.parameters["theta_deg"]: r for r in case.runs({"paper_dt": 0})}
     def ns_gates(run, value):
         return [g for g in evaluate_gates(case, {"ns_rel_dev_final": value}, run) if g["metric"] == "ns_rel_dev_final"]
-    assert [g["passed"] for g in ns_gates(runs[19.5], 0.205)] == [True, True]
-    assert not all(g["passed"] for g in ns_gates(runs[19.5], 0.312))
+    assert [g["passed"] for g in ns_gates(runs[19.5], 0.226)] == [True, True]
+    assert not all(g["passed"] for g in ns_gates(runs[19.5], 0.335))
     assert not all(g["passed"] for g in ns_gates(runs[19.5], -0.01))
     assert ns_gates(runs[12.7], float("nan")) == []
 
 
 def test_the_navier_stokes_reference_is_the_finest_mesh_of_the_settled_family():
-    """SPH is compared with the finest mesh of interFoam's near-square family, whose two finest
-    meshes agree within 0.5 % at 2.5 s (the elongated family drifts with its trapped air)."""
+    """SPH is compared with the finest mesh of interFoam's near-square family at its smallest
+    time step; the family's two finest meshes agree within 0.5 % at 2.5 s (the elongated family
+    drifts with its trapped air)."""
     from sphbench.metrics import slope as slope_metrics
     from sphbench.reference_data import interfoam_slope as ns
 
-    assert slope_metrics.NS_MESH == ns.REFERENCE_MESH == ns.FAMILIES[ns.REFERENCE_FAMILY][-1]
+    assert slope_metrics.NS_MESH == ns.REFERENCE_RUN == ns.FAMILIES[ns.REFERENCE_FAMILY][-1] + "_quarterdt"
     _, tab, _ = ns.load_convergence()
     L = tab.loc[tab["family"] == ns.REFERENCE_FAMILY, "L_end"].to_numpy()
     assert abs(L[-1] - L[-2]) / L[-1] < 0.005
     t, L_ns = slope_metrics.ns_front(
         {"theta": math.radians(ns.THETA_DEG), "g": ns.G, "nu": ns.NU_OIL, "rho": ns.RHO_OIL, "exit_x": ns.BLOCK_B},
         {"size": [ns.BLOCK_B, ns.BLOCK_H]})
-    assert L_ns[-1] == pytest.approx(L[-1]) and t[-1] == pytest.approx(2.5)
+    L_ref = float(tab.loc[tab["mesh"] == ns.REFERENCE_RUN, "L_end"].iloc[0])
+    assert L_ns[-1] == pytest.approx(L_ref) and t[-1] == pytest.approx(2.5)

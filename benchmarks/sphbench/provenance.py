@@ -75,7 +75,8 @@ def busy_cores(interval: float = 0.1) -> float:
 
     def sample():
         with open("/proc/stat") as f:
-            fields = [int(v) for v in f.readline().split()[1:]]
+            # user nice system idle iowait irq softirq steal (guest time is already in user and nice)
+            fields = [int(v) for v in f.readline().split()[1:9]]
         return sum(fields), fields[3] + (fields[4] if len(fields) > 4 else 0)   # total, idle + iowait
 
     try:
@@ -105,7 +106,10 @@ def oversubscription_hint(threads: int | None = None) -> str | None:
             f"each other on a shared core (a run can take 2-3 times longer): NUMBA_NUM_THREADS={free} is faster here")
 
 
-def environment() -> dict[str, str | int]:
+def environment(sample_load: bool = True) -> dict[str, str | int | float | None]:
+    """The machine, versions and revision of a result; ``sample_load``: also how many cores other
+    work kept busy (0.1 s of sampling; None when not sampled or not known)."""
+    busy = busy_cores() if sample_load else float("nan")
     return {
         "machine_hostname": platform.node(),
         "machine_cpu": _cpu_model(),
@@ -115,7 +119,7 @@ def environment() -> dict[str, str | int]:
         "numpy_version": _version("numpy"),
         "numba_version": _version("numba"),
         "numba_threads": _numba_threads(),
-        "machine_busy_cores_at_start": round(busy_cores(), 2),
+        "machine_busy_cores_at_start": round(busy, 2) if busy == busy else None,
         "scipy_version": _version("scipy"),
         "netcdf4_version": _version("netCDF4"),
         "xarray_version": _version("xarray"),

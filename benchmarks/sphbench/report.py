@@ -251,7 +251,7 @@ def write_report(cases: list[str] | None = None, runs_dir: Path = RUNS_DIR, out_
     ledger = ledger or {}
     names = [*case_names(), *(cases or [])]      # every case file, and any other case (a path) asked for
     now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-    host = environment()
+    host = environment(sample_load=False)
     blocks: list[tuple] = [("h1", "sphbench report"),
                            ("p", f"Made {now} from the result files under `{_rel(Path(runs_dir), out)}` "
                                  f"(checkout at revision {host['git_revision']}). Every number below is read "

@@ -121,7 +121,7 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
         if ns is not None and th not in drawn_ns:
             drawn_ns.add(th)
             ax.plot(ns[0], ns[1] * 1e3, "-", color="k", lw=0.9, alpha=0.8,
-                    label=f"Navier-Stokes (interFoam, mesh {slope_metrics.NS_MESH}) {th:g} deg")
+                    label=f"Navier-Stokes (interFoam, {slope_metrics.NS_LABEL}) {th:g} deg")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("L = front - tank exit [mm]")
     ax.set_xlim(left=0)
@@ -157,7 +157,7 @@ def film_against_ns(results: list[tuple[xr.Dataset, object]], path: Path, t: flo
     fig, ax = plt.subplots(figsize=(6.8, 3.6))
     _, prof = ns.load_profiles(slope_metrics.NS_MESH)
     column = f"h_{t:g}"
-    ax.plot(prof["x"] * 1e3, prof[column] * 1e3, "k-", lw=1.2, label=f"Navier-Stokes (interFoam, mesh {slope_metrics.NS_MESH})")
+    ax.plot(prof["x"] * 1e3, prof[column] * 1e3, "k-", lw=1.2, label=f"Navier-Stokes (interFoam, {slope_metrics.NS_LABEL})")
     for ds, _ in sorted(sel, key=lambda p: -float(p[0].attrs["spacing_m"])):
         x, h = film_profile(ds, t)
         ax.plot(x * 1e3, h * 1e3, lw=1.0, label=f"SPH d = {float(ds.attrs['spacing_m']) * 1e3:g} mm ({', '.join(_method(ds))})")
@@ -298,7 +298,7 @@ def figures(case, results: list[xr.Dataset], out_dir: Path) -> list[tuple[Path, 
         figs.append((front_against_huppert(res, out / "slope_front_L_resolution.png",
                                            "slope 19.5 deg: L(t) at every spacing"),
                      "front L(t) at 19.5 deg at every spacing run (solid: the seed's 0.5 mm; dotted: coarser; dash-dot: "
-                     "finer), with the Navier-Stokes reference (black: interFoam's finest mesh), Huppert (dashed) and "
+                     "finer), with the Navier-Stokes reference (black: interFoam, mesh a3 at dt/4), Huppert (dashed) and "
                      "the lubrication model (dotted)"))
     profile = film_against_ns(res, out / "slope_film_profile_19.5deg.png")
     if profile is not None:

@@ -28,7 +28,8 @@ Metrics
   thickness_over_spacing        h_N / d: how many particles resolve the film at the end
   wall_crossings                fluid particles that crossed the plate or a wall
   ns_rel_dev_final              (L - L_NS) / L_NS at the end against the Navier-Stokes (interFoam,
-                                VOF) reference on its finest mesh (``reference_data.interfoam_slope``)
+                                VOF) reference: its finest near-square mesh at its smallest time step
+                                (``reference_data.interfoam_slope.REFERENCE_RUN``)
                                 where one exists (the case's block, oil and gravity at 19.5 degrees;
                                 NaN elsewhere: the gate on it says ``where``)
   ns_rms_rel_dev                RMS of (L - L_NS) / L_NS over the fit window, the same runs
@@ -91,9 +92,11 @@ def setup(ds, run) -> dict:
     }
 
 
-#: the interFoam mesh the SPH fronts are compared with: the finest of the reference family
+#: the interFoam run the SPH fronts are compared with: the finest mesh of the reference family at its smallest time step
 #: (near-square cells on the plate, whose L(2.5 s) settles within 0.5 mm: reference_data/README.md)
-NS_MESH = "a3"
+NS_MESH = "a3_quarterdt"
+#: how figures and metric descriptions name it
+NS_LABEL = "mesh a3 at dt/4"
 
 
 def ns_front(s: dict, block: dict) -> tuple[np.ndarray, np.ndarray] | None:
@@ -154,7 +157,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
         L_ns = np.interp(t, *ns)
         ns_final = float((L[-1] - L_ns[-1]) / L_ns[-1])
         ns_rms = float(np.sqrt(np.mean(((L[sel] - L_ns[sel]) / L_ns[sel]) ** 2)))
-        ns_doc = f"interFoam mesh {NS_MESH}, L_NS = {L_ns[-1] * 1e3:.4g} mm at t = {end:g} s"
+        ns_doc = f"interFoam {NS_LABEL}, L_NS = {L_ns[-1] * 1e3:.4g} mm at t = {end:g} s"
     else:
         ns_final = ns_rms = float("nan")
         ns_doc = "no Navier-Stokes reference for this flow (only 19.5 degrees, the case's block and oil)"

@@ -46,7 +46,6 @@ import datetime as _dt
 import math
 import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -123,25 +122,8 @@ def _dictionaries(spec: dict) -> dict[str, str]:
            "    atmosphere\n    {\n        type patch;\n        faces ( (3 7 6 2) );\n    }\n"
            "    frontAndBack\n    {\n        type empty;\n        faces ( (0 3 2 1) (4 5 6 7) );\n    }\n"
            ");\n\nmergePatchPairs\n(\n);\n")
-    walls = ("floor", "backWall", "farWall")
-
-    def field(cls, obj, dims, internal, wall, atmos):
-        s = h(cls, obj, "0") + f"dimensions      {dims};\n\ninternalField   {internal};\n\nboundaryField\n{{\n"
-        for w in walls:
-            s += f"    {w}\n    {{\n{wall}    }}\n"
-        s += f"    atmosphere\n    {{\n{atmos}    }}\n    frontAndBack\n    {{\n        type empty;\n    }}\n}}\n"
-        return s
-
     d = {"system/blockMeshDict": bm}
-    d["0/U"] = field("volVectorField", "U", "[0 1 -1 0 0 0 0]", "uniform (0 0 0)",
-                     "        type noSlip;\n",
-                     "        type pressureInletOutletVelocity;\n        value uniform (0 0 0);\n")
-    d["0/p_rgh"] = field("volScalarField", "p_rgh", "[1 -1 -2 0 0 0 0]", "uniform 0",
-                         "        type fixedFluxPressure;\n        value uniform 0;\n",
-                         "        type totalPressure;\n        p0 uniform 0;\n        value uniform 0;\n")
-    d["0/alpha.water"] = field("volScalarField", "alpha.water", "[0 0 0 0 0 0 0]", "uniform 0",
-                               "        type zeroGradient;\n",
-                               "        type inletOutlet;\n        inletValue uniform 0;\n        value uniform 0;\n")
+    d.update(_ifs.boundary_fields(("floor", "backWall", "farWall")))
     d["constant/g"] = (h("uniformDimensionedVectorField", "g", "constant")
                        + f"dimensions      [0 1 -2 0 0 0 0];\nvalue           (0 {-G:g} 0);\n")
     d["constant/transportProperties"] = (
@@ -175,25 +157,12 @@ def write_case(name: str, root: Path = RUN_ROOT) -> Path:
     case = root / name
     if (case / "constant" / "polyMesh" / "owner").exists():
         return case
-    for rel, text in _dictionaries(mesh_spec(name)).items():
-        p = case / rel
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text)
-    _ifs._run(["blockMesh"], case, "log.blockMesh")
-    _ifs._run(["setFields"], case, "log.setFields")
-    _ifs._run(["postProcess", "-func", "writeCellCentres", "-time", "0"], case, "log.postProcess")
-    _ifs._run(["postProcess", "-func", "writeCellVolumes", "-time", "0"], case, "log.postProcess")
-    return case
+    return _ifs.write_dictionaries(case, _dictionaries(mesh_spec(name)))
 
 
 def run_case(name: str, root: Path = RUN_ROOT) -> Path:
     """Write (if needed) and run serially on one core; wall time appended to wall_times.txt."""
-    case = write_case(name, root)
-    t0 = time.time()
-    _ifs._run(["interFoam"], case, "log.interFoam")
-    with open(case / "wall_times.txt", "a") as f:
-        f.write(f"{time.time() - t0:.1f}\n")
-    return case
+    return _ifs.run_interfoam(write_case(name, root))
 
 
 # ----------------------------------------------------------------------------- extraction

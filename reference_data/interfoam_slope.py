@@ -173,6 +173,35 @@ def _header(cls: str, obj: str, location: str = "") -> str:
             f"    class       {cls};\n{loc}    object      {obj};\n}}\n\n")
 
 
+NEUTRAL_WALL = "        type zeroGradient;\n"
+
+
+def boundary_fields(walls: tuple[str, ...], alpha_wall: str | None = None) -> dict[str, str]:
+    """The initial fields 0/U, 0/p_rgh and 0/alpha.water (zero) of a 2D two-phase case whose
+    ``walls`` are no-slip with fixedFluxPressure, whose patch ``atmosphere`` is open (p_rgh
+    totalPressure p0 = 0, U pressureInletOutletVelocity, alpha inletOutlet) and whose
+    ``frontAndBack`` is empty; ``alpha_wall``: the walls' alpha condition (default the neutral
+    wall, zeroGradient)."""
+    def field(cls, obj, dims, internal, wall, atmos):
+        s = _header(cls, obj, "0") + f"dimensions      {dims};\n\ninternalField   {internal};\n\nboundaryField\n{{\n"
+        for w in walls:
+            s += f"    {w}\n    {{\n{wall}    }}\n"
+        s += f"    atmosphere\n    {{\n{atmos}    }}\n    frontAndBack\n    {{\n        type empty;\n    }}\n}}\n"
+        return s
+
+    return {
+        "0/U": field("volVectorField", "U", "[0 1 -1 0 0 0 0]", "uniform (0 0 0)",
+                     "        type noSlip;\n",
+                     "        type pressureInletOutletVelocity;\n        value uniform (0 0 0);\n"),
+        "0/p_rgh": field("volScalarField", "p_rgh", "[1 -1 -2 0 0 0 0]", "uniform 0",
+                         "        type fixedFluxPressure;\n        value uniform 0;\n",
+                         "        type totalPressure;\n        p0 uniform 0;\n        value uniform 0;\n"),
+        "0/alpha.water": field("volScalarField", "alpha.water", "[0 0 0 0 0 0 0]", "uniform 0",
+                               alpha_wall or NEUTRAL_WALL,
+                               "        type inletOutlet;\n        inletValue uniform 0;\n        value uniform 0;\n"),
+    }
+
+
 def _dictionaries(spec: dict) -> dict[str, str]:
     th = math.radians(THETA_DEG)
     n1, n2, n3 = spec["ny"]
@@ -210,28 +239,11 @@ def _dictionaries(spec: dict) -> dict[str, str]:
         bm += f"            ({a} {d} {c} {b})\n            ({e} {f} {g_} {h})\n"
     bm += "        );\n    }\n);\n\nmergePatchPairs\n(\n);\n"
 
-    walls = ("plate", "backWall", "farWall")
-
-    def field(cls, obj, dims, internal, wall, atmos):
-        s = _header(cls, obj, "0") + f"dimensions      {dims};\n\ninternalField   {internal};\n\nboundaryField\n{{\n"
-        for w in walls:
-            s += f"    {w}\n    {{\n{wall}    }}\n"
-        s += f"    atmosphere\n    {{\n{atmos}    }}\n    frontAndBack\n    {{\n        type empty;\n    }}\n}}\n"
-        return s
-
-    d = {}
-    d["system/blockMeshDict"] = bm
-    d["0/U"] = field("volVectorField", "U", "[0 1 -1 0 0 0 0]", "uniform (0 0 0)",
-                     "        type noSlip;\n",
-                     "        type pressureInletOutletVelocity;\n        value uniform (0 0 0);\n")
-    d["0/p_rgh"] = field("volScalarField", "p_rgh", "[1 -1 -2 0 0 0 0]", "uniform 0",
-                         "        type fixedFluxPressure;\n        value uniform 0;\n",
-                         "        type totalPressure;\n        p0 uniform 0;\n        value uniform 0;\n")
-    d["0/alpha.water"] = field("volScalarField", "alpha.water", "[0 0 0 0 0 0 0]", "uniform 0",
-                               "        type zeroGradient;\n" if spec["contact_angle_deg"] is None else
-                               ("        type constantAlphaContactAngle;\n"
-                                f"        theta0 {spec['contact_angle_deg']:g};\n        limit gradient;\n        value uniform 0;\n"),
-                               "        type inletOutlet;\n        inletValue uniform 0;\n        value uniform 0;\n")
+    d = {"system/blockMeshDict": bm}
+    alpha_wall = None if spec["contact_angle_deg"] is None else (
+        "        type constantAlphaContactAngle;\n"
+        f"        theta0 {spec['contact_angle_deg']:g};\n        limit gradient;\n        value uniform 0;\n")
+    d.update(boundary_fields(("plate", "backWall", "farWall"), alpha_wall))
     d["constant/g"] = (_header("uniformDimensionedVectorField", "g", "constant")
                        + "dimensions      [0 1 -2 0 0 0 0];\n"
                        + f"value           ({G * math.sin(th):.9g} {-G * math.cos(th):.9g} 0);\n")
@@ -293,14 +305,13 @@ def _run(cmd: list[str], case: Path, log: str) -> None:
         raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}); see {case / log}")
 
 
-def write_case(name: str, root: Path = RUN_ROOT) -> Path:
-    """Write the case directory ``root/name`` (its dictionaries, blockMesh, setFields, cell
-    centres and volumes); an existing case is left as it is (a restart)."""
-    case = root / name
+def write_dictionaries(case: Path, dictionaries: dict[str, str]) -> Path:
+    """Write ``dictionaries`` (relative path -> text) into ``case`` and make its mesh, initial
+    fields, cell centres and volumes (blockMesh, setFields, postProcess); an existing case is
+    left as it is (a restart)."""
     if (case / "constant" / "polyMesh" / "owner").exists():
         return case
-    spec = mesh_spec(name)
-    for rel, text in _dictionaries(spec).items():
+    for rel, text in dictionaries.items():
         p = case / rel
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(text)
@@ -311,15 +322,27 @@ def write_case(name: str, root: Path = RUN_ROOT) -> Path:
     return case
 
 
-def run_case(name: str, root: Path = RUN_ROOT) -> Path:
-    """Write (if needed) and run the case serially on one core; interFoam restarts from the
-    last written time.  Each invocation's wall time is appended to ``wall_times.txt``."""
-    case = write_case(name, root)
+def run_interfoam(case: Path) -> Path:
+    """Run interFoam serially on one core in ``case`` (it restarts from the last written time);
+    each invocation's wall time is appended to ``wall_times.txt``."""
     t0 = time.time()
     _run(["interFoam"], case, "log.interFoam")
     with open(case / "wall_times.txt", "a") as f:
         f.write(f"{time.time() - t0:.1f}\n")
     return case
+
+
+def write_case(name: str, root: Path = RUN_ROOT) -> Path:
+    """Write the case directory ``root/name`` (see :func:`write_dictionaries`)."""
+    case = root / name
+    if (case / "constant" / "polyMesh" / "owner").exists():
+        return case
+    return write_dictionaries(case, _dictionaries(mesh_spec(name)))
+
+
+def run_case(name: str, root: Path = RUN_ROOT) -> Path:
+    """Write (if needed) and run the case serially on one core (:func:`run_interfoam`)."""
+    return run_interfoam(write_case(name, root))
 
 
 # ----------------------------------------------------------------------------- extraction

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from sphbench.dataset import add_metrics, metric_names, to_dataset, write_atomic
+from sphbench.dataset import add_metrics, is_kind, kind_codes, metric_names, to_dataset, write_atomic
 from sphbench.solvers.interface import FLUID, WALL, Material, RunOutput, Scene, Wall
 
 WATER = Material(name="water", density=997.0, kinematic_viscosity=0.867e-6, citation="test")
@@ -69,13 +69,17 @@ def test_dimensions_and_layout(ds):
         assert ds[name].dims == ("time", "particle")
     for name in ("kind", "material", "mass"):
         assert ds[name].dims == ("particle",)
+    assert "kind" in ds.coords
     for name in ("dt", "correction_iterations", "max_density_error"):
         assert ds[name].dims == ("step",)
-    assert set(ds.coords) == {"time", "step_time"}
+    assert set(ds.coords) == {"time", "step_time", "kind"}
     assert ds["step_time"].dims == ("step",)
     np.testing.assert_array_equal(ds["time"], [0.0, 0.01, 0.02])
-    np.testing.assert_array_equal(ds["kind"], [FLUID, FLUID, WALL, WALL])
-    assert ds["kind"].dtype == np.int8
+    np.testing.assert_array_equal(ds["kind"], ["fluid", "fluid", "wall", "wall"])
+    # the idiom the coordinate is for, and the codes the solvers use
+    assert ds.where(ds.kind == "fluid", drop=True).sizes["particle"] == 2
+    np.testing.assert_array_equal(kind_codes(ds), [FLUID, FLUID, WALL, WALL])
+    np.testing.assert_array_equal(is_kind(ds, "wall"), [False, False, True, True])
     assert ds["material"].attrs["materials"] == "water"
     assert metric_names(ds) == ["pressure_l2", "max_speed"]
     assert ds["pressure_l2"].dims == () and float(ds["pressure_l2"]) == 0.0125

@@ -29,7 +29,7 @@ def test_drop_pressure_jump_within_its_gate_at_coarse_resolution(coarse_drop):
 
 def test_drop_keeps_its_centre_and_stays_round(coarse_drop):
     ds = coarse_drop.dataset
-    fluid = ds["kind"].values == 0
+    fluid = ds["kind"].values == "fluid"
     x, y = ds["x"].values[:, fluid], ds["y"].values[:, fluid]
     R0 = float(ds["drop_radius_m"])
     # no external force: the centre of mass stays put (momentum conservation)

@@ -26,7 +26,7 @@ def test_vtu_series_holds_every_frame_and_variable_with_walls_apart(result, tmp_
     index = ET.parse(files[0]).getroot()
     entries = index.findall("./Collection/DataSet")
     with xr.open_dataset(result) as ds:
-        walls = ds.kind.values == 1
+        walls = ds.kind.values == "wall"
         assert len(entries) == 2 * ds.sizes["time"]             # fluid and walls at every frame
         for e in entries:
             k = int(e.get("file").split("_")[-1].split(".")[0])
@@ -49,7 +49,7 @@ def test_xdmf_series_has_a_grid_per_frame_with_the_frames_positions(result, tmp_
     fluid = [f for f in files if f.name.endswith("_fluid.xdmf")][0]
     grids = ET.parse(fluid).getroot().findall("./Domain/Grid/Grid")
     with xr.open_dataset(result) as ds:
-        sel = ds.kind.values != 1
+        sel = ds.kind.values != "wall"
         assert len(grids) == ds.sizes["time"]
         k = ds.sizes["time"] - 1
         g = grids[k]

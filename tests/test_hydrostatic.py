@@ -50,7 +50,7 @@ def test_bottom_pressure_close_to_rho_g_H(result):
     # an independent look at the deepest fluid particles' time-mean pressure
     ds = result.dataset
     w = ds.isel(time=slice(len(ds.time) // 2, None))
-    fluid = w["kind"].values == 0
+    fluid = w["kind"].values == "fluid"
     y = w["y"].values[:, fluid].mean(axis=0)
     p = w["p"].values[:, fluid].mean(axis=0)
     H, g, rho0, d = 0.04, 9.81, 997.0, 0.04 / 20

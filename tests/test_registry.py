@@ -226,7 +226,7 @@ def test_hydrostatic_case_on_the_dummy_backend(dummy, tmp_path):
     # the harness hands the backend's frames through unaltered
     t = ds["time"].values
     np.testing.assert_allclose(t, [0.0, 0.002, 0.004, 0.006, 0.008, 0.01], rtol=1e-12)
-    fluid = ds["kind"].values == FLUID
+    fluid = ds["kind"].values == "fluid"
     y, x = ds["y"].values, ds["x"].values
     np.testing.assert_allclose(y[:, fluid] - y[0, fluid], np.broadcast_to(-0.5 * G * t[:, None] ** 2,
                                                                           (len(t), fluid.sum())),

@@ -42,7 +42,7 @@ def test_a_resumed_dam_break_continues_the_uninterrupted_run(tmp_path):
     cut = int(np.searchsorted(a.time.values, t_cut))
     for var in ("x", "y", "u", "v"):
         np.testing.assert_array_equal(b[var].values[:cut + 1], a[var].values[:cut + 1])
-    fluid = a.kind.values == 0
+    fluid = a.kind.values == "fluid"
     d = float(a.attrs["spacing_m"])
     gap = np.hypot(b.x.values[-1] - a.x.values[-1], b.y.values[-1] - a.y.values[-1])[fluid]
     assert gap.max() < 1e-6 * d, gap.max() / d

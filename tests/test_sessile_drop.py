@@ -24,7 +24,7 @@ def test_half_drop_keeps_its_contact_angle_on_a_neutral_wall(half_drop):
     ds = half_drop
     assert ds.attrs["status"] == "ok"
     assert ds.attrs["info_option_capillary_force"] == "surface-energy"
-    fluid = ds["kind"].values == 0
+    fluid = ds["kind"].values == "fluid"
     d = float(ds.attrs["spacing_m"])
     x, y = ds["x"].values[:, fluid], ds["y"].values[:, fluid]
     surface = ds["is_surface"].values[:, fluid] == 1

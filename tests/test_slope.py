@@ -36,7 +36,7 @@ def test_short_slope_front_moves_downslope_and_nothing_crosses_the_plate(short_s
     assert np.all(np.diff(xf) > 0)
     assert xf[-1] > 0.08
     assert float(ds["wall_crossings"]) == 0
-    fluid = ds["kind"].values == 0
+    fluid = ds["kind"].values == "fluid"
     # the plate is y = 0 (the fluid starts d/2 above it): no fluid particle below it
     assert ds["y"].values[:, fluid].min() > 0.0
 
@@ -44,7 +44,7 @@ def test_short_slope_front_moves_downslope_and_nothing_crosses_the_plate(short_s
 def test_huppert_metric_is_reference_formula(short_slope):
     ds = short_slope.dataset
     t, xf = front_series(ds)
-    A = np.count_nonzero(ds["kind"].values == 0) * float(ds.attrs["spacing_m"]) ** 2
+    A = np.count_nonzero(ds["kind"].values == "fluid") * float(ds.attrs["spacing_m"]) ** 2
     xn = (9 * A ** 2 * 9.8 * math.sin(math.radians(19.5)) / (4 * 98.0e-6) * t[-1]) ** (1 / 3)
     assert float(ds["huppert_rel_dev_final"]) == pytest.approx((xf[-1] - xn) / xn, rel=1e-9)
 

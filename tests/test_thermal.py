@@ -229,8 +229,8 @@ def test_stefan_frozen_layer_grows_from_the_wall(stefan):
     t, s = front_positions(stefan.dataset, stefan.run)
     assert s[0] == 0 and np.all(np.diff(s) > 0)
     ds = stefan.dataset
-    x = ds["x"].values[-1][ds["kind"].values == 0]
-    f = ds["liquid_fraction"].values[-1][ds["kind"].values == 0]
+    x = ds["x"].values[-1][ds["kind"].values == "fluid"]
+    f = ds["liquid_fraction"].values[-1][ds["kind"].values == "fluid"]
     assert np.all(f[x < 0.8 * s[-1]] == 0.0) and np.all(f[x > 1.2 * s[-1]] == 1.0)
 
 
@@ -367,7 +367,7 @@ output_interval = 0.05
     result = run_one(load_case(str(path)).runs()[0], "isph-numba", out_dir=tmp_path, progress=False)
     assert result.status == "ok"
     ds = result.dataset
-    fluid = ds["kind"].values == 0
+    fluid = ds["kind"].values == "fluid"
     f = ds["liquid_fraction"].values[:, fluid]
     frozen = (f < 0.5).sum(axis=1)
     assert frozen[0] == 0 and frozen[-1] > 10

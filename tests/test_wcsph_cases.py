@@ -78,7 +78,7 @@ def test_slope_with_surface_tension_moves_downslope_and_stays_on_the_plate():
     scene = build_scene(run, {})
     out = WCSPHNumbaSurfaceTension().run(scene)
     ds = to_dataset(scene, out, {"walls": [dataclasses.asdict(w) for w in scene.walls], "spacing_m": scene.spacing})
-    fluid = ds["kind"].values == 0
+    fluid = ds["kind"].values == "fluid"
     assert ds["y"].values[:, fluid].min() > 0.0
     assert wall_crossings(ds) == 0
     front = ds["x"].values[:, fluid].max(axis=1)

@@ -4,8 +4,9 @@ Layout of every result file:
 
 * dimensions ``time`` (output frames), ``particle``, ``step`` (time steps);
 * frame variables (``x``, ``y``, ``u``, ``v``, ``p``, ``rho``, ...) on
-  (time, particle); particle constants ``kind``, ``material``, ``mass`` on
-  (particle); per-step diagnostics on (step) with coordinate ``step_time``;
+  (time, particle); the coordinate ``kind`` ("fluid" or "wall") and the particle constants
+  ``material``, ``mass`` on (particle), so that ``ds.where(ds.kind == "fluid")`` reads as it
+  means; per-step diagnostics on (step) with coordinate ``step_time``;
 * metrics as scalar variables named after the metric (units, long_name);
 * provenance as global attributes: case, case file and its sha256, resolved
   parameters (JSON), backend name/version/options, git revision, machine,
@@ -22,7 +23,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from sphbench.solvers.interface import FRAME_VARIABLES, STEP_DIAGNOSTICS, Material, RunOutput, Scene
+from sphbench.solvers.interface import FLUID, FRAME_VARIABLES, STEP_DIAGNOSTICS, WALL, Material, RunOutput, Scene
+
+#: the names of the particle kinds in a result, by the solvers' kind code
+KIND_NAMES = {FLUID: "fluid", WALL: "wall"}
 
 
 def _attr_value(v):
@@ -38,9 +42,6 @@ def to_dataset(scene: Scene, out: RunOutput, attrs: dict) -> xr.Dataset:
     for name, arr in out.frames.items():
         units, long_name = FRAME_VARIABLES.get(name, ("1", name))
         data_vars[name] = (("time", "particle"), np.asarray(arr), {"units": units, "long_name": long_name})
-    data_vars["kind"] = ("particle", scene.kind.astype(np.int8),
-                         {"units": "1", "long_name": "particle kind", "flag_values": "0 1",
-                          "flag_meanings": "fluid wall"})
     data_vars["material"] = ("particle", scene.material.astype(np.int32),
                              {"units": "1", "long_name": "material index",
                               "materials": ", ".join(m.name for m in scene.materials)})
@@ -51,11 +52,36 @@ def to_dataset(scene: Scene, out: RunOutput, attrs: dict) -> xr.Dataset:
     coords = {
         "time": ("time", np.asarray(out.frame_times), {"units": "s", "long_name": "output time"}),
         "step_time": ("step", np.asarray(out.step_times), {"units": "s", "long_name": "time at the end of the step"}),
+        "kind": ("particle", np.array([KIND_NAMES[int(k)] for k in scene.kind], dtype=str),
+                 {"units": "1", "long_name": "particle kind: " + " or ".join(KIND_NAMES.values())}),
     }
     ds = xr.Dataset(data_vars, coords=coords)
     ds.attrs.update({k: _attr_value(v) for k, v in attrs.items()})
     ds.attrs.update({f"info_{k}": _attr_value(v) for k, v in out.info.items()})
     return ds
+
+
+def kind_codes(ds: xr.Dataset) -> np.ndarray:
+    """The solvers' kind code of every particle (FLUID 0, WALL 1) from a result's ``kind``
+    coordinate; results written before it was a coordinate hold the codes themselves."""
+    kind = np.asarray(ds["kind"].values)
+    if kind.dtype.kind in "iu":
+        return kind.astype(np.int8)
+    names = kind.astype(str)
+    out = np.full(names.shape, -1, dtype=np.int8)
+    for c, name in KIND_NAMES.items():
+        out[names == name] = c
+    if (out < 0).any():
+        raise ValueError(f"unknown particle kind {names[out < 0][0]!r} (known: {', '.join(KIND_NAMES.values())})")
+    return out
+
+
+def is_kind(ds: xr.Dataset, name: str) -> np.ndarray:
+    """Which particles are of kind ``name`` ("fluid" or "wall"), for old and new results alike."""
+    code = {n: c for c, n in KIND_NAMES.items()}
+    if name not in code:
+        raise ValueError(f"unknown particle kind {name!r} (known: {', '.join(code)})")
+    return kind_codes(ds) == code[name]
 
 
 def run_materials(ds: xr.Dataset) -> list[Material]:

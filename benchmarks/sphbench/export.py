@@ -26,6 +26,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import xarray as xr
 
+from .dataset import kind_codes
+
 FORMATS = ("vtu", "xdmf")
 EXPORT_DIR = Path("reports") / "export"
 WALL = 1
@@ -58,9 +60,10 @@ def _point_data(ds, names, k, sel):
         u = ds["u"].values[k][sel]
         v = ds["v"].values[k][sel]
         data[f"velocity [{ds['u'].attrs.get('units', '1')}]"] = np.column_stack([u, v, np.zeros_like(u)])
-    for name in ("mass", "material", "kind"):
+    for name in ("mass", "material"):
         if name in ds and ds[name].dims == ("particle",):
             data[_field_name(ds, name)] = np.asarray(ds[name].values[sel], dtype=np.float64)
+    data["kind (0 fluid, 1 wall)"] = kind_codes(ds)[sel].astype(np.float64)
     return data
 
 
@@ -92,7 +95,7 @@ def export(result: str | os.PathLike, fmt: str, out_dir: str | os.PathLike | Non
         if "kind" not in ds:
             raise ExportError(f"{path}: not a sphbench result (no particle 'kind')")
         times = np.asarray(ds["time"].values, dtype=float)
-        walls = ds["kind"].values == WALL
+        walls = kind_codes(ds) == WALL
         parts = [("fluid", ~walls)] + ([("walls", walls)] if walls.any() else [])
         out = Path(out_dir) if out_dir is not None else EXPORT_DIR / path.stem
         out.mkdir(parents=True, exist_ok=True)

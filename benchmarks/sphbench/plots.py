@@ -15,6 +15,8 @@ import math  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from .dataset import kind_codes  # noqa: E402
+
 
 
 def save(fig, path: Path) -> Path:
@@ -40,7 +42,7 @@ def snapshots(ds: xr.Dataset, times: list[float], path: Path, color: str = "p",
     """Particles at the frames nearest ``times``, fluid coloured by ``color``, walls grey."""
     n = len(times)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.0), squeeze=False)
-    kind = ds["kind"].values
+    kind = kind_codes(ds)
     vals = ds[color].values[:, kind == 0]
     lo, hi = clim if clim else (np.nanpercentile(vals, 1), np.nanpercentile(vals, 99))
     sc = None

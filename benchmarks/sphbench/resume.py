@@ -23,6 +23,7 @@ import xarray as xr
 from sphbench.solvers.interface import ResumeState, RunOutput, Scene
 
 from .cases import CaseError, RunSpec
+from .dataset import kind_codes
 from .results import _same_case
 
 
@@ -61,7 +62,7 @@ def _same_options(recorded: str, options: dict) -> bool:
 def resume_state(prior: xr.Dataset, scene: Scene, path: Path) -> ResumeState:
     """The last frame of ``prior`` as the state a backend continues from, checked against
     ``scene`` (the same particles, a time before the end)."""
-    if prior.sizes.get("particle") != scene.n_particles or not np.array_equal(prior["kind"].values, scene.kind):
+    if prior.sizes.get("particle") != scene.n_particles or not np.array_equal(kind_codes(prior), scene.kind):
         raise ResumeError(f"{path}: its particles are not those of the scene the case now builds "
                           f"({prior.sizes.get('particle')} against {scene.n_particles}); run it again without --resume")
     if prior.sizes.get("time", 0) == 0:

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 
+from ..dataset import kind_codes
 from ..metrics import freezing
 from ..metrics.common import fluid
 from ..plots import save as _save
@@ -29,7 +30,7 @@ def _phase_window(ds):
 
 
 def _phase_scatter(ax, ds, k, window, s=1.0):
-    kind = ds["kind"].values
+    kind = kind_codes(ds)
     x, y = ds["x"].values[k], ds["y"].values[k]
     f = ds["liquid_fraction"].values[k]
     inside = (x > window[0]) & (x < window[1]) & (y > window[2]) & (y < window[3])

@@ -18,6 +18,7 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 from sphbench.reference_data import huppert_slope as huppert
 from sphbench.reference_data import thin_film_slope
 
+from ..dataset import kind_codes
 from ..metrics import slope as slope_metrics
 from ..metrics.common import fluid
 
@@ -175,7 +176,7 @@ def slope_snapshots(ds: xr.Dataset, times: list[float], path: Path, title: str =
     """The particles at the frames nearest ``times``, one row each, plate frame, y stretched."""
     n = len(times)
     fig, axes = plt.subplots(n, 1, figsize=(9, 0.95 * n + 0.6), sharex=True, squeeze=False)
-    kind = ds["kind"].values
+    kind = kind_codes(ds)
     f = fluid(ds)
     xmax = float(np.nanmax(f["x"].values)) * 1.08
     ymax = float(np.nanmax(f["y"].values)) * 1.25
@@ -198,7 +199,7 @@ def slope_snapshots(ds: xr.Dataset, times: list[float], path: Path, title: str =
 
 def slope_animation(ds: xr.Dataset, path: Path, fps: int = 10) -> Path:
     """A GIF of the particles of one run, every frame."""
-    kind = ds["kind"].values
+    kind = kind_codes(ds)
     f = fluid(ds)
     xmax = float(np.nanmax(f["x"].values)) * 1.08
     ymax = float(np.nanmax(f["y"].values)) * 1.25

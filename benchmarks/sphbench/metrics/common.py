@@ -10,7 +10,9 @@ FLUID = 0
 
 
 def fluid(ds: xr.Dataset) -> xr.Dataset:
-    return ds.isel(particle=np.flatnonzero(ds["kind"].values == FLUID))
+    from ..dataset import is_kind
+
+    return ds.isel(particle=np.flatnonzero(is_kind(ds, "fluid")))
 
 
 def wall_crossings(ds: xr.Dataset) -> int:

@@ -39,7 +39,7 @@ from scipy.spatial import cKDTree
 from sphbench.reference_data import buchner_impact
 
 from .common import fluid, wall_crossings
-from ..dataset import run_materials
+from ..dataset import is_kind, run_materials
 
 PARAMETERS: dict[str, str] = {}
 
@@ -161,7 +161,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
     sc = scattered(ds)
     ds["scattered_particles"] = ("time", sc, {"units": "1", "long_name": "fluid particles with no fluid "
                                                                         "neighbour within 2 d"})
-    nf = int(np.count_nonzero(ds["kind"].values == 0))
+    nf = int(np.count_nonzero(is_kind(ds, "fluid")))
     out["scattered_particles_max"] = (float(sc.max()), "1", "the most fluid particles with no fluid neighbour "
                                                              "within 2 d, over the frames")
     out["scattered_fraction_max"] = (float(sc.max()) / nf, "1", "the same, as a fraction of the fluid particles")

@@ -115,6 +115,27 @@ REFERENCE_MESH = CONVERGENCE_MESHES[-1]
 TIME_STEP_RUNS = (REFERENCE_MESH, f"{REFERENCE_MESH}_halfdt", f"{REFERENCE_MESH}_quarterdt")
 #: the run SPH is compared with: the reference mesh at the smallest time step
 REFERENCE_RUN = TIME_STEP_RUNS[-1]
+#: the seed's other angles with a reference: the reference mesh's time-step study on a plate at that
+#: angle (the same runs with the suffix _theta<deg>; their files' provenance says the angle)
+OTHER_ANGLES = (26.3,)
+
+
+def angle_runs(theta_deg: float) -> tuple[str, ...]:
+    """The time-step study (dt, dt/2, dt/4 on the reference mesh) at ``theta_deg``."""
+    if abs(theta_deg - THETA_DEG) < 1e-9:
+        return TIME_STEP_RUNS
+    return tuple(f"{r}_theta{theta_deg:g}" for r in TIME_STEP_RUNS)
+
+
+#: the run SPH is compared with at each angle that has one
+REFERENCE_RUNS = {THETA_DEG: REFERENCE_RUN, **{th: angle_runs(th)[-1] for th in OTHER_ANGLES}}
+
+
+def reference_run(theta_deg: float) -> str | None:
+    """The reference run at ``theta_deg`` (within 1e-9 degrees), or None where there is none."""
+    return next((r for th, r in REFERENCE_RUNS.items() if abs(th - theta_deg) < 1e-9), None)
+
+
 DIAGNOSTIC_RUNS = ("m1_halfdt", "m1_m3dt", "m2_halfdt", "m1x", "m1y", "m1_ca45", "a1_halfdt", "a2_halfdt", "a3_halfdt", "a3_quarterdt")
 
 SCHEMES = {
@@ -143,8 +164,11 @@ def mesh_spec(name: str) -> dict:
     mesh with maxCo, maxAlphaCo and maxDeltaT halved: the time-step check; ``_quarterdt``
     quartered, for its order) or ``_ca45`` (a
     45-degree static contact angle on the walls instead of the neutral wall: a diagnostic of
-    the air the advancing front traps under the oil, not the case's physics)."""
-    base, _, variant = name.partition("_")
+    the air the advancing front traps under the oil, not the case's physics); a last suffix
+    ``_theta<deg>`` runs it on a plate at that angle instead of THETA_DEG."""
+    stem, tagged, angle = name.partition("_theta")
+    theta = float(angle) if tagged else THETA_DEG
+    base, _, variant = stem.partition("_")
     if variant not in ("", "halfdt", "quarterdt", "ca45", "m3dt"):
         raise ValueError(f"unknown run {name!r}")
     nb, n1, n2, n3 = MESHES[base]
@@ -153,7 +177,7 @@ def mesh_spec(name: str) -> dict:
     factor = {"halfdt": 0.5, "quarterdt": 0.25, "m3dt": _m3_dt() / capillary_dt(min(dx, dy))}.get(variant, 1.0)
     return {"name": name, "mesh": base, "nx": nx, "ny": (n1, n2, n3), "cells": nx * (n1 + n2 + n3),
             "dx": dx, "dy_film": dy, "dt_factor": factor,
-            "contact_angle_deg": 45.0 if variant == "ca45" else None}
+            "contact_angle_deg": 45.0 if variant == "ca45" else None, "theta_deg": theta}
 
 
 def _m3_dt() -> float:
@@ -203,7 +227,7 @@ def boundary_fields(walls: tuple[str, ...], alpha_wall: str | None = None) -> di
 
 
 def _dictionaries(spec: dict) -> dict[str, str]:
-    th = math.radians(THETA_DEG)
+    th = math.radians(spec["theta_deg"])
     n1, n2, n3 = spec["ny"]
     nx = spec["nx"]
     ys = (0.0, Y_FILM, Y_BLOCK, HEIGHT)
@@ -452,13 +476,13 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
     f = spec["dt_factor"]
     y_edges = _y_edges(spec)
     head = {
-        "title": f"interFoam reference of the seed's slope flow at {THETA_DEG:g} degrees, mesh {name}: the front L(t)",
+        "title": f"interFoam reference of the seed's slope flow at {spec['theta_deg']:g} degrees, mesh {name}: the front L(t)",
         "code": f"OpenFOAM {st['version']} (Debian package openfoam {_dpkg_version()}), solver interFoam (VOF, MULES), serial, one core",
         "build": st["build"],
         "case": "benchmarks/cases/slope.toml: 10 mm x 50 mm block of silicone_oil_kf96_100cs at rest against the back wall at t = 0",
         "oil": f"rho {RHO_OIL:g} kg/m3, nu {NU_OIL:g} m2/s, sigma {SIGMA:g} N/m",
         "air": f"rho {RHO_AIR:g} kg/m3, nu {NU_AIR:g} m2/s (air above the oil; not in the SPH case)",
-        "gravity": f"g = {G:g} m/s2 at theta = {THETA_DEG:g} deg: ({G * math.sin(math.radians(THETA_DEG)):.6g}, {-G * math.cos(math.radians(THETA_DEG)):.6g}) m/s2",
+        "gravity": f"g = {G:g} m/s2 at theta = {spec['theta_deg']:g} deg: ({G * math.sin(math.radians(spec['theta_deg'])):.6g}, {-G * math.cos(math.radians(spec['theta_deg'])):.6g}) m/s2",
         "domain": f"x 0..{LENGTH:g} m, y 0..{HEIGHT:g} m, one cell thick ({DEPTH:g} m, empty front and back)",
         "mesh": (f"{name}: {spec['nx']} x {sum(spec['ny'])} = {spec['cells']} cells; dx = {spec['dx'] * 1e3:.4g} mm uniform; "
                  f"y: {spec['ny'][0]} uniform cells of {spec['dy_film'] * 1e3:.4g} mm in 0..{Y_FILM * 1e3:g} mm, "
@@ -499,7 +523,7 @@ def extract(name: str, root: Path = RUN_ROOT, out_dir: Path = HERE) -> None:
     if profiles:
         prof = pd.DataFrame({"x": x, **{f"h_{tp:g}": profiles[tp] for tp in sorted(profiles)}})
         head2 = dict(head)
-        head2["title"] = f"interFoam reference of the seed's slope flow at {THETA_DEG:g} degrees, mesh {name}: the film profile h(x)"
+        head2["title"] = f"interFoam reference of the seed's slope flow at {spec['theta_deg']:g} degrees, mesh {name}: the film profile h(x)"
         head2["columns"] = "x [m] (column centre), h_<t> [m]: sum of alpha.water dy over the column at t s"
         _write(out_dir / f"interfoam_slope_{name}_profiles.csv", head2, prof)
 
@@ -550,18 +574,21 @@ def write_convergence(out_dir: Path = HERE) -> None:
     rows = []
     names = [n for fam in FAMILIES.values() for n in fam]
     names += [n for n in DIAGNOSTIC_RUNS if (out_dir / f"interfoam_slope_{n}_front.csv").exists()]
+    angle_family = {r: f"theta{th:g}" for th in OTHER_ANGLES for r in angle_runs(th)}
+    names += [n for n in angle_family if (out_dir / f"interfoam_slope_{n}_front.csv").exists()]
     for name in names:
         attrs, front = _read(out_dir / f"interfoam_slope_{name}_front.csv")
         spec = mesh_spec(name)
         end = front.iloc[-1]
-        family = next((k for k, v in FAMILIES.items() if name in v), "diagnostic")
-        rows.append({"mesh": name, "family": family,
+        family = next((k for k, v in FAMILIES.items() if name in v), angle_family.get(name, "diagnostic"))
+        rows.append({"mesh": name, "family": family, "theta_deg": spec["theta_deg"],
                      "cells": spec["cells"], "dx_mm": spec["dx"] * 1e3, "dy_plate_mm": spec["dy_film"] * 1e3,
                      "dt_max_s": float(attrs["dt_max_s"]), "t_end": end["t"], "L_end": end["L"], "L_5pct_end": end["L_5pct"],
                      "wall_air_end_um": end["wall_air"] * 1e6, "steps": int(attrs["steps"]), "wall_time_s": float(attrs["wall_time_s"])})
     tab = pd.DataFrame(rows)
     head = {
-        "title": f"interFoam reference of the seed's slope flow at {THETA_DEG:g} degrees: mesh convergence of L({END_TIME:g} s)",
+        "title": (f"interFoam reference of the seed's slope flow at {THETA_DEG:g} degrees: mesh and time-step convergence of "
+                  f"L({END_TIME:g} s); the time-step study also at {', '.join(f'{t:g}' for t in OTHER_ANGLES)} degrees"),
         "refinement_ratio": f"{REFINEMENT_RATIO:g}",
         "reference_family": REFERENCE_FAMILY,
     }
@@ -579,15 +606,19 @@ def write_convergence(out_dir: Path = HERE) -> None:
             f"{fam}_richardson_L_5pct_end_m": f"{r5['extrapolated']:.6g}",
         })
     # the time step on the reference mesh: dt, dt/2, dt/4 (maxCo, maxAlphaCo and maxDeltaT scaled together)
-    dt_tab = tab.set_index("mesh").reindex(list(TIME_STEP_RUNS))
-    if dt_tab["L_end"].notna().all():
+    for th in (THETA_DEG,) + OTHER_ANGLES:
+        runs = angle_runs(th)
+        dt_tab = tab.set_index("mesh").reindex(list(runs))
+        if not dt_tab["L_end"].notna().all():
+            continue
         rt = richardson(*dt_tab["L_end"], r=2.0)
+        key = "time_step" if th == THETA_DEG else f"theta{th:g}_time_step"
         head.update({
-            "time_step_runs": " ".join(TIME_STEP_RUNS),
-            "time_step_converging": str(rt["converging"]),
-            "time_step_observed_order": f"{rt['order']:.6g}",
-            "time_step_richardson_L_end_m": f"{rt['extrapolated']:.6g}",
-            "time_step_gci_fine": f"{rt['gci_fine']:.6g}",
+            f"{key}_runs": " ".join(runs),
+            f"{key}_converging": str(rt["converging"]),
+            f"{key}_observed_order": f"{rt['order']:.6g}",
+            f"{key}_richardson_L_end_m": f"{rt['extrapolated']:.6g}",
+            f"{key}_gci_fine": f"{rt['gci_fine']:.6g}",
         })
     head.update({
         "families": ("m: m1-m3, dx/dy = 2.27 on the plate (1.136/0.5, 0.758/0.333, 0.505/0.222 mm); "
@@ -601,7 +632,7 @@ def write_convergence(out_dir: Path = HERE) -> None:
                         "maxDeltaT halved (_quarterdt: quartered); m1_m3dt = m1 with them scaled to m3's maxDeltaT; m1x = m1 with m3's dx (along the "
                         "plate only); m1y = m1 with m3's cells across the plate (and so m3's capillary dt); m1_ca45 = m1 with a "
                         "45-degree static contact angle (not the case's neutral wall)"),
-        "columns": ("mesh, family (m, a or diagnostic), cells, dx_mm, dy_plate_mm (the uniform cells next to the plate), "
+        "columns": ("mesh, family (m, a, diagnostic, or theta<deg>: the time-step study at another angle), theta_deg, cells, dx_mm, dy_plate_mm (the uniform cells next to the plate), "
                     "dt_max_s, t_end [s], L_end [m], L_5pct_end [m], wall_air_end_um (air in the plate's cell row under "
                     "the film at the end, as a layer), steps, wall_time_s"),
     })

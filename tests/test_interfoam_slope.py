@@ -14,7 +14,9 @@ ifs = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(ifs)
 
 FAMILY_MESHES = [m for fam in ifs.FAMILIES.values() for m in fam]
-RUNS = FAMILY_MESHES + [m for m in ifs.DIAGNOSTIC_RUNS if (_PATH.parent / f"interfoam_slope_{m}_front.csv").exists()]
+ANGLE_RUNS = [r for th in ifs.OTHER_ANGLES for r in ifs.angle_runs(th)]
+RUNS = FAMILY_MESHES + [m for m in ifs.DIAGNOSTIC_RUNS + tuple(ANGLE_RUNS)
+                        if (_PATH.parent / f"interfoam_slope_{m}_front.csv").exists()]
 BLOCK_AREA = ifs.BLOCK_H * ifs.BLOCK_B      # 10 mm x 50 mm = 5e-4 m2
 
 
@@ -183,3 +185,30 @@ def test_time_step_study_of_the_reference_mesh_recomputed_by_hand():
     fam = ifs.FAMILIES[ifs.REFERENCE_FAMILY]
     half = [float(ifs.load_front(m + "_halfdt")[1]["L"].iloc[-1]) for m in fam[-2:]]
     assert abs(half[1] - half[0]) / half[1] < 0.005
+
+
+@pytest.mark.parametrize("theta", ifs.OTHER_ANGLES)
+def test_the_other_angles_time_step_study(theta):
+    """At each other angle with a reference: the three runs exist, their gravity is that
+    plate's, the convergence file's time-step numbers recompute from their fronts, and the
+    reference run is the smallest dt; an angle without one has no reference."""
+    runs = ifs.angle_runs(theta)
+    assert ifs.reference_run(theta) == runs[-1] and ifs.REFERENCE_RUNS[theta] == runs[-1]
+    for r in runs:
+        attrs, _ = ifs.load_front(r)
+        gx, gy = ifs.G * math.sin(math.radians(theta)), -ifs.G * math.cos(math.radians(theta))
+        assert f"theta = {theta:g} deg: ({gx:.6g}, {gy:.6g})" in attrs["gravity"]
+    attrs, tab, _ = ifs.load_convergence()
+    key = f"theta{theta:g}_time_step"
+    assert attrs[f"{key}_runs"].split() == list(runs)
+    assert list(tab.loc[tab["family"] == f"theta{theta:g}", "mesh"]) == list(runs)
+    L1, L2, L3 = (float(ifs.load_front(r)[1]["L"].iloc[-1]) for r in runs)
+    ratio = (L1 - L2) / (L2 - L3)
+    assert (attrs[f"{key}_converging"] == "True") == (ratio > 1.0)
+    if ratio > 1.0:
+        p = math.log(ratio) / math.log(2.0)
+        assert float(attrs[f"{key}_observed_order"]) == pytest.approx(p, rel=1e-5)
+        assert float(attrs[f"{key}_richardson_L_end_m"]) == pytest.approx(L3 + (L3 - L2) / (2 ** p - 1), rel=1e-5)
+    else:
+        assert attrs[f"{key}_richardson_L_end_m"] == "nan"
+    assert ifs.reference_run(12.7) is None and ifs.reference_run(ifs.THETA_DEG) == ifs.REFERENCE_RUN

@@ -82,3 +82,11 @@ def test_the_navier_stokes_reference_is_the_finest_mesh_of_the_settled_family():
         {"size": [ns.BLOCK_B, ns.BLOCK_H]})
     L_ref = float(tab.loc[tab["mesh"] == ns.REFERENCE_RUN, "L_end"].iloc[0])
     assert L_ns[-1] == pytest.approx(L_ref) and t[-1] == pytest.approx(2.5)
+    # the other angles with a reference read their own run; an angle without one has none
+    flow = {"g": ns.G, "nu": ns.NU_OIL, "rho": ns.RHO_OIL, "exit_x": ns.BLOCK_B}
+    block = {"size": [ns.BLOCK_B, ns.BLOCK_H]}
+    for theta in ns.OTHER_ANGLES:
+        _, L_th = slope_metrics.ns_front({**flow, "theta": math.radians(theta)}, block)
+        L_ref = float(tab.loc[tab["mesh"] == ns.REFERENCE_RUNS[theta], "L_end"].iloc[0])
+        assert L_th[-1] == pytest.approx(L_ref) and L_ref != pytest.approx(L[-1], rel=1e-3)
+    assert slope_metrics.ns_front({**flow, "theta": math.radians(12.7)}, block) is None

@@ -30,8 +30,8 @@ Metrics
   ns_rel_dev_final              (L - L_NS) / L_NS at the end against the Navier-Stokes (interFoam,
                                 VOF) reference: its finest near-square mesh at its smallest time step
                                 (``reference_data.interfoam_slope.REFERENCE_RUN``)
-                                where one exists (the case's block, oil and gravity at 19.5 degrees;
-                                NaN elsewhere: the gate on it says ``where``)
+                                where one exists (the case's block, oil and gravity at 19.5 and 26.3
+                                degrees; NaN elsewhere: the gate on it says ``where``)
   ns_rms_rel_dev                RMS of (L - L_NS) / L_NS over the fit window, the same runs
 """
 from __future__ import annotations
@@ -101,16 +101,19 @@ NS_LABEL = "mesh a3 at dt/4"
 
 def ns_front(s: dict, block: dict) -> tuple[np.ndarray, np.ndarray] | None:
     """(t, L) of the Navier-Stokes reference for the flow of ``setup``'s numbers ``s`` and the
-    case's fluid ``block``, or None where none was computed (another angle, block, oil or g)."""
+    case's fluid ``block``, or None where none was computed (another angle, block, oil or g).
+    The reference at 19.5 degrees is NS_MESH; at the other angles that have one
+    (``interfoam_slope.REFERENCE_RUNS``), the same mesh and time step on that plate."""
     from sphbench.reference_data import interfoam_slope as ns
 
-    same = (abs(math.degrees(s["theta"]) - ns.THETA_DEG) < 1e-9 and abs(s["g"] - ns.G) < 1e-12
+    run = ns.reference_run(math.degrees(s["theta"]))
+    same = (run is not None and abs(s["g"] - ns.G) < 1e-12
             and abs(s["nu"] - ns.NU_OIL) < 1e-12 and abs(s["rho"] - ns.RHO_OIL) < 1e-9
             and abs(float(block["size"][0]) - ns.BLOCK_B) < 1e-12 and abs(float(block["size"][1]) - ns.BLOCK_H) < 1e-12
             and abs(s["exit_x"] - ns.BLOCK_B) < 1e-12)
     if not same:
         return None
-    _, table = ns.load_front(NS_MESH)
+    _, table = ns.load_front(run)
     return table["t"].to_numpy(), table["L"].to_numpy()
 
 
@@ -160,7 +163,7 @@ def compute(ds, run) -> dict[str, tuple[float, str, str]]:
         ns_doc = f"interFoam {NS_LABEL}, L_NS = {L_ns[-1] * 1e3:.4g} mm at t = {end:g} s"
     else:
         ns_final = ns_rms = float("nan")
-        ns_doc = "no Navier-Stokes reference for this flow (only 19.5 degrees, the case's block and oil)"
+        ns_doc = "no Navier-Stokes reference for this flow (only 19.5 and 26.3 degrees, the case's block and oil)"
     return {
         "ns_rel_dev_final": (ns_final, "1", f"(L - L_NS) / L_NS at the end; {ns_doc}"),
         "ns_rms_rel_dev": (ns_rms, "1", f"RMS (L - L_NS) / L_NS over [{t0:g}, {t1:g}] s; {ns_doc}"),

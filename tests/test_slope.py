@@ -50,9 +50,10 @@ def test_huppert_metric_is_reference_formula(short_slope):
 
 
 def test_the_navier_stokes_gate_holds_at_its_point_only_and_can_fail():
-    """The gate on the deviation from the interFoam front applies at 19.5 degrees, d = 0.5 mm,
-    the guard's dt (the default matrix's point) and nowhere else, and fails on the lead of the
-    coarser d = 1 mm run (+33.5 %) as it would on a 0.5 mm front that far ahead."""
+    """The gates on the deviation from the interFoam front apply at d = 0.5 mm and the guard's
+    dt (the default matrix's points) at 19.5 and 26.3 degrees, each with its own bound, and
+    nowhere else; at 19.5 they fail on the lead of the coarser d = 1 mm run (+33.5 %) as they
+    would on a 0.5 mm front that far ahead."""
     from sphbench.cases import load_case
     from sphbench.runner import evaluate_gates
 
@@ -63,6 +64,10 @@ def test_the_navier_stokes_gate_holds_at_its_point_only_and_can_fail():
     assert [g["passed"] for g in ns_gates(runs[19.5], 0.226)] == [True, True]
     assert not all(g["passed"] for g in ns_gates(runs[19.5], 0.335))
     assert not all(g["passed"] for g in ns_gates(runs[19.5], -0.01))
+    # at 26.3 degrees the gates of that point hold the run at 3d2baff and fail beyond it
+    assert [g["passed"] for g in ns_gates(runs[26.3], 0.2379)] == [True, True]
+    assert not all(g["passed"] for g in ns_gates(runs[26.3], 0.30))
+    assert not all(g["passed"] for g in ns_gates(runs[26.3], -0.01))
     assert ns_gates(runs[12.7], float("nan")) == []
 
 

@@ -49,7 +49,6 @@ Usage (from the repository root, with the venv's python):
 from __future__ import annotations
 
 import datetime as _dt
-import io
 import math
 import os
 import re
@@ -60,6 +59,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from sphbench.reference_data import header_csv
 
 HERE = Path(__file__).resolve().parent
 RUN_ROOT = Path(os.environ.get("FOAM_SLOPE_ROOT", "/tmp/foam_slope"))
@@ -642,14 +643,7 @@ def write_convergence(out_dir: Path = HERE) -> None:
 # ----------------------------------------------------------------------------- loader
 
 def _read(path: Path) -> tuple[dict, pd.DataFrame]:
-    text = path.read_text(encoding="utf-8")
-    attrs = {}
-    for line in text.splitlines():
-        if not line.startswith("#"):
-            break
-        key, _, value = line[1:].partition(":")
-        attrs[key.strip()] = value.strip()
-    return attrs, pd.read_csv(io.StringIO(text), comment="#")
+    return header_csv.read_file(path)
 
 
 def load_front(mesh: str = REFERENCE_RUN) -> tuple[dict, pd.DataFrame]:

@@ -114,10 +114,12 @@ def _front(x, h, threshold):
 FRONTS_FILE = "thin_film_slope_fronts.csv"
 #: the grids of the stored fronts (cells over the case's 0.6 m plate)
 FRONT_GRIDS = (300, 600, 1200)
+#: the flow the stored fronts are of: the slope case's block (length B, height H), oil and gravity
+STORED_FLOW = {"length": 0.05, "height": 0.010, "nu": 98.0e-6, "g": 9.8}
 
 
-def write_fronts(path, thetas=(12.7, 19.5, 26.3, 33.1), length=0.05, height=0.010, plate=0.6, nu=98.0e-6,
-                 g=9.8, sigma=20.9e-3, rho=965.0, times=None) -> None:
+def write_fronts(path, thetas=(12.7, 19.5, 26.3, 33.1), length=STORED_FLOW["length"], height=STORED_FLOW["height"],
+                 plate=0.6, nu=STORED_FLOW["nu"], g=STORED_FLOW["g"], sigma=20.9e-3, rho=965.0, times=None) -> None:
     """Solve the slope case's film at each angle, with the hydrostatic term, without and with
     surface tension, on the grids of ``FRONT_GRIDS``, and write L(t) = x_f - length with a
     header of provenance (``header_csv``'s format).  Takes a few minutes on one core:

@@ -53,3 +53,21 @@ def test_stored_fronts_are_the_solvers_own_and_grid_independent():
             assert np.all(np.diff(finest) >= -1e-9)
         finals.append(finest[-1])
     assert np.all(np.diff(finals) > 0)
+
+
+def test_the_slope_metric_finds_the_stored_front_only_for_the_flow_it_is_of():
+    """``metrics.slope.lubrication_front`` (drawn in the slope report) returns the stored finest
+    front for the case's block, oil and g at a stored angle, and nothing for another oil or angle."""
+    import math
+
+    from sphbench.metrics import slope as slope_metrics
+
+    f = film.STORED_FLOW
+    flow = {"theta": math.radians(19.5), "g": f["g"], "nu": f["nu"], "exit_x": f["length"]}
+    block = {"size": [f["length"], f["height"]]}
+    t, L = slope_metrics.lubrication_front(flow, block)
+    t_ref, _, finest, _ = film.load_fronts(19.5)
+    np.testing.assert_array_equal(t, t_ref)
+    np.testing.assert_array_equal(L, finest)
+    assert slope_metrics.lubrication_front({**flow, "nu": 2 * f["nu"]}, block) is None
+    assert slope_metrics.lubrication_front({**flow, "theta": math.radians(20.0)}, block) is None

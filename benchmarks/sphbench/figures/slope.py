@@ -16,7 +16,6 @@ from ..plots import save as _save
 from matplotlib.animation import FuncAnimation, PillowWriter
 
 from sphbench.reference_data import huppert_slope as huppert
-from sphbench.reference_data import thin_film_slope
 
 from ..dataset import kind_codes
 from ..metrics import slope as slope_metrics
@@ -75,23 +74,6 @@ def fronts_by_wall_treatment(results: list[tuple[xr.Dataset, object]], path: Pat
     return _save(fig, path)
 
 
-def lubrication_front(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray] | None:
-    """(t, L) of the stored lubrication solution (finest grid, no surface tension) at the
-    run's angle, or None where none is stored or the run's block, gravity or oil differ from it."""
-    theta_deg = _theta_deg(ds)
-    run_params = json.loads(ds.attrs.get("resolved_parameters", "{}")).get("parameters", {})
-    nu = float(json.loads(ds.attrs.get("materials", "[{}]"))[0].get("kinematic_viscosity", float("nan")))
-    same = (abs(run_params.get("H", 0.010) - 0.010) < 1e-12 and abs(run_params.get("B", 0.050) - 0.050) < 1e-12
-            and abs(run_params.get("g", 9.8) - 9.8) < 1e-12 and abs(nu - 98.0e-6) < 1e-12)
-    if not same:
-        return None
-    try:
-        t, _, finest, _ = thin_film_slope.load_fronts(theta_deg)
-    except (KeyError, FileNotFoundError):
-        return None
-    return t, finest
-
-
 def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, title: str = "") -> Path:
     """L(t) = x_f - x_exit of each (dataset, run), one colour per angle, with
     Huppert's x_N - x_exit dashed and the lubrication model solved from the release dotted
@@ -115,7 +97,7 @@ def front_against_huppert(results: list[tuple[xr.Dataset, object]], path: Path, 
         xn = huppert.front_position(tt, s["area"], s["nu"], s["theta"], s["g"])
         if style == "-":
             ax.plot(tt, (xn - s["exit_x"]) * 1e3, "--", color=c, lw=1.0, label=f"Huppert (1982) {th:g} deg")
-            lub = lubrication_front(ds)
+            lub = slope_metrics.lubrication_front(s, run.geometry["fluid"][0])
             if lub is not None:
                 ax.plot(lub[0], lub[1] * 1e3, ":", color=c, lw=1.2, label=f"lubrication from the release {th:g} deg")
         ns = slope_metrics.ns_front(s, run.geometry["fluid"][0]) if "heat_conduction" not in run.physics["modules"] else None
@@ -150,8 +132,9 @@ def film_against_ns(results: list[tuple[xr.Dataset, object]], path: Path, t: flo
     """h(x) at ``t`` of every run that has a Navier-Stokes reference, over the reference's."""
     from sphbench.reference_data import interfoam_slope as ns
 
-    sel = [(ds, run) for ds, run in results if slope_metrics.ns_front(slope_metrics.setup(ds, run),
-                                                                       run.geometry["fluid"][0]) is not None
+    # the stored profile is the reference run's at ns.THETA_DEG
+    sel = [(ds, run) for ds, run in results if abs(_theta_deg(ds) - ns.THETA_DEG) < 1e-9
+           and slope_metrics.ns_front(slope_metrics.setup(ds, run), run.geometry["fluid"][0]) is not None
            and "heat_conduction" not in run.physics["modules"]]
     if not sel:
         return None

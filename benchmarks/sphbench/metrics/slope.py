@@ -117,6 +117,25 @@ def ns_front(s: dict, block: dict) -> tuple[np.ndarray, np.ndarray] | None:
     return table["t"].to_numpy(), table["L"].to_numpy()
 
 
+def lubrication_front(s: dict, block: dict) -> tuple[np.ndarray, np.ndarray] | None:
+    """(t, L) of the stored lubrication solution (finest grid, no surface tension) for the flow of
+    ``setup``'s numbers ``s`` and the case's fluid ``block``, or None where none is stored (another
+    angle, block, oil or g)."""
+    from sphbench.reference_data import thin_film_slope as film
+
+    f = film.STORED_FLOW
+    same = (abs(s["g"] - f["g"]) < 1e-12 and abs(s["nu"] - f["nu"]) < 1e-12
+            and abs(float(block["size"][0]) - f["length"]) < 1e-12 and abs(float(block["size"][1]) - f["height"]) < 1e-12
+            and abs(s["exit_x"] - f["length"]) < 1e-12)
+    if not same:
+        return None
+    try:
+        t, _, finest, _ = film.load_fronts(math.degrees(s["theta"]))
+    except KeyError:
+        return None
+    return t, finest
+
+
 def front_series(ds) -> tuple[np.ndarray, np.ndarray]:
     """(t, x_f(t)) for every frame."""
     f = fluid(ds)

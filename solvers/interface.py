@@ -170,8 +170,9 @@ class Scene:
         (h = h_factor d; support "2h": h_k = h, "h": h_k = h / 2, as ``common.kernels.kernel_scale``)."""
         if self.kernel_scale is not None:
             return float(self.kernel_scale)
-        h = float(self.numerics["h_factor"]) * self.spacing
-        return h if str(self.numerics["kernel_support"]) == "2h" else 0.5 * h
+        from .common.kernels import kernel_scale
+
+        return kernel_scale(float(self.numerics["h_factor"]) * self.spacing, str(self.numerics["kernel_support"]))
 
     @property
     def n_particles(self) -> int:

@@ -77,11 +77,11 @@ def _compile_one(backend_name: str, case_name: str) -> tuple[float, float, str]:
         from sphbench.solvers import registry
 
         from .cases import load_case
-        from .perf_probe import _short
+        from .perf_probe import first_interval
         from .scene_builder import build_scene
 
         case = load_case(case_name)
-        out = registry.get(backend_name).run(_short(build_scene(_coarsest(case),
+        out = registry.get(backend_name).run(first_interval(build_scene(_coarsest(case),
                                                                 dict(case.backend_options.get(backend_name, {})))))
         return time.perf_counter() - t0, float(out.info.get("compile_time_s", float("nan"))), ""
     except Exception as exc:      # noqa: BLE001 -- a warm-up: say what failed, let the others go on

@@ -26,11 +26,12 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import xarray as xr
 
+from sphbench.solvers.interface import WALL
+
 from .dataset import kind_codes
 
 FORMATS = ("vtu", "xdmf")
 EXPORT_DIR = Path("reports") / "export"
-WALL = 1
 
 
 class ExportError(Exception):
@@ -72,10 +73,6 @@ def _points(ds, k, sel):
     return np.column_stack([x, ds["y"].values[k][sel], np.zeros_like(x)])
 
 
-def _replace(tmp: Path, final: Path) -> None:
-    os.replace(tmp, final)
-
-
 def export(result: str | os.PathLike, fmt: str, out_dir: str | os.PathLike | None = None) -> list[Path]:
     """Write the ParaView files of ``result`` (a sphbench ``.nc``) in format ``fmt``; returns
     the files written, the index (``.pvd``) or series (``.xdmf``) first."""
@@ -110,7 +107,7 @@ def export(result: str | os.PathLike, fmt: str, out_dir: str | os.PathLike | Non
                     final = out / f"{part}_{k:04d}.vtu"
                     tmp = final.with_name(final.name + ".tmp")
                     meshio.write(tmp, mesh, file_format="vtu")
-                    _replace(tmp, final)
+                    os.replace(tmp, final)
                     written.append(final)
                     entries.append(f'    <DataSet timestep="{float(t)!r}" part="{part_no}" name={quoteattr(part)} '
                                    f'file={quoteattr(final.name)}/>')
@@ -118,14 +115,14 @@ def export(result: str | os.PathLike, fmt: str, out_dir: str | os.PathLike | Non
             tmp = index.with_name(index.name + ".tmp")
             tmp.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                            + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n", encoding="utf-8")
-            _replace(tmp, index)
+            os.replace(tmp, index)
             return [index] + written
         for part, sel in parts:
             final = out / f"{path.stem}_{part}.xdmf"
             tmp = final.with_name(final.name + ".tmp")
             with open(tmp, "w", encoding="utf-8") as fh:
                 _write_xdmf(fh, ds, names, times, sel, part)
-            _replace(tmp, final)
+            os.replace(tmp, final)
             written.append(final)
         return written
 

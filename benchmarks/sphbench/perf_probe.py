@@ -61,7 +61,7 @@ def _scene(spec: dict, sweep: dict):
     return scene
 
 
-def _short(scene):
+def first_interval(scene):
     """The scene over its first output interval only (a warm-up that compiles every path)."""
     import numpy as np
 
@@ -76,7 +76,7 @@ def measure(spec: dict) -> dict:
     backend = registry.get(spec["backend"])
     # warm-up: compile (or load from the cache) on a small scene of the same case
     t0 = time.perf_counter()
-    backend.run(_short(_scene(spec, spec.get("warmup_sweep", spec.get("sweep", {})))))
+    backend.run(first_interval(_scene(spec, spec.get("warmup_sweep", spec.get("sweep", {})))))
     warmup = time.perf_counter() - t0
     startup = time.perf_counter() - T_PROCESS
     rss0 = _rss_mb()

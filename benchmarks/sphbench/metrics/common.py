@@ -6,12 +6,10 @@ import json
 import numpy as np
 import xarray as xr
 
-FLUID = 0
+from ..dataset import is_kind
 
 
 def fluid(ds: xr.Dataset) -> xr.Dataset:
-    from ..dataset import is_kind
-
     return ds.isel(particle=np.flatnonzero(is_kind(ds, "fluid")))
 
 

@@ -67,6 +67,8 @@ STEP_DIAGNOSTICS = {
     "dt": ("s", "time step"),
     "correction_iterations": ("1", "density-correction iterations in the step"),
     "max_density_error": ("1", "max |rho - rho0| / rho0 of fluid particles after the step"),
+    "pressure_iterations": ("1", "iterations of the step's pressure Poisson solve (projection backends)"),
+    "pressure_solve_time": ("s", "wall time of the step's pressure Poisson solve (projection backends)"),
     "correction_converged": ("1", "1 if the step's pressure solve met its tolerance, 0 if it stopped at its iteration limit"),
     "kinetic_energy": ("J m-1", "kinetic energy of the fluid per unit depth"),
     "max_speed": ("m s-1", "largest fluid particle speed"),

@@ -22,6 +22,7 @@ ENTRY_POINT_GROUP = "sphbench.backends"
 BUILTIN = {
     "isph-numba": "sphbench.solvers.isph_numba.backend:ISPHNumba",
     "wcsph-numba": "sphbench.solvers.wcsph_numba.backend:WCSPHNumba",
+    "isph-ppe": "sphbench.solvers.isph_ppe.backend:ISPHPPE",
 }
 
 #: Built-in adapters of external solvers that need an environment of their own: name ->

@@ -1,0 +1,1 @@
+"""isph-ppe: projection incompressible SPH with a pressure Poisson equation (issue 17)."""

@@ -1,0 +1,554 @@
+"""``isph-ppe``: projection incompressible SPH (a pressure Poisson equation), the method most of
+the field uses, beside the seed's density homogenisation (``isph-numba``) on the same cases.
+
+One step of length dt, positions r^n and velocities v^n (Chorin 1968; in SPH Cummins & Rudman
+1999, Shao & Lo 2003, Xu, Stansby & Laurence 2009, Lind et al. 2012):
+
+1. neighbour list (``common.neighbours``, kept across steps with a skin);
+2. free surface: the centroid-offset flags of seed eq. (10) (``common.free_surface``), the
+   same detection as ``isph-numba``;
+3. explicit terms at r^n, forward Euler: v* = v^n + dt (g + viscous + capillary)
+   (``common.viscosity``; ``common.surface_tension``'s surface-energy force);
+4. pressure: unknown on the fluid particles that are not flagged, p = 0 on the flagged ones
+   (Dirichlet); the Poisson equation (``projection_operators``) with the source
+
+       lap p_i / rho0 = (div v*_i - s_i) / dt,   s_i = relax (rho_i - rho0) / (rho0 dt)
+
+   (``pressure_source``: the divergence-free source alone, or combined with the
+   density-invariant one, ``s_i`` on the particles whose support the free surface does not
+   truncate, rho_i by summation), with the Laplacian ``laplacian``:
+
+   * ``"composite"``: D R^-1 G, the divergence of the gradient used in step 5; the projection
+     is then exact (D v^(n+1) = s on every unknown) and orthogonal in the kinetic-energy inner
+     product, so it never adds kinetic energy;
+   * ``"morris"``: the Morris / Brookshaw SPH Laplacian with ghost wall pressures (Neumann);
+     the projection is approximate (D v^(n+1) != 0 by the difference of the two Laplacians);
+
+   solved by ``pressure_solver`` (CG, AMG-preconditioned CG, or LU);
+5. projection and move: v^(n+1) = v* - dt/rho0 G p, r^(n+1) = r^n + dt v^(n+1);
+6. particle shifting (``common.particle_shifting``, Lind et al. 2012 with Skillen et al.'s
+   D = A h_k |v| dt), after the velocity is taken, when its coefficient is not 0.
+
+No artificial viscosity, no density diffusion, no wall contact force and no position clamp:
+the walls hold the fluid through the divergence constraint alone (``wall_crossings`` in the
+metrics counts the particles that cross).  The time step is the case's ``numerics.dt`` (it
+comes from advective scales in every case; no sound speed); the run's info lists the
+advective, viscous, force and capillary limits against it.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..common.density import summation_density
+from ..common.gravity import gravity_factor
+from ..common.neighbours import build_list, cell_order, refresh
+from ..common.particle_shifting import shift_particles
+from ..common.phase_clock import PhaseClock
+from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, EnergyBudget, offending_particles
+from ..common.surface_tension import (END_NEUTRAL, MODE_SURFACE_ENERGY, capillary_acceleration, capillary_dt_limit,
+                                      capillary_work, fit_frame_curvature, surface_layer)
+from ..common.viscosity import viscous_acceleration
+from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene, SimulationBlowUp,
+                         check_supported, stop_requested)
+from . import projection_operators as ops
+from .pressure_solver import SOLVERS, PressureSolver, amg_available
+
+VERSION = "0.1.0"
+
+LAPLACIANS = ("composite", "morris")
+SOURCES = ("divergence-free", "combined")
+GRADIENTS = {"m4": 0, "thomas-couchman": 1}
+
+_STATUS_TEXT = {STATUS_NONFINITE: "non-finite position or velocity",
+                STATUS_LEFT_DOMAIN: "a fluid particle left the domain bounds"}
+_CRITERIA = {STATUS_NONFINITE: "non-finite", STATUS_LEFT_DOMAIN: "left-domain"}
+
+#: passes of a step's pressure solve at most, until the walls' wet/dry split is that of its pressure
+WET_PASSES = 3
+
+#: a dry wall wets when the projected flow would compress it by more than this fraction a step
+DRY_TOLERANCE = 1e-6
+
+#: explicit viscous limit of forward Euler, dt <= C h_k^2 / nu
+VISCOUS_EULER_LIMIT = 0.125
+
+
+class ISPHPPE(Backend):
+    name = "isph-ppe"
+    version = VERSION
+    description = ("Projection ISPH: pressure Poisson equation (composite or Morris Laplacian), Dirichlet free "
+                   "surface, walls through the divergence constraint, particle shifting; numba + scipy.sparse")
+    supports = frozenset({"gravity", "viscosity", "free_surface", "surface_tension"})
+    options = {
+        "laplacian": ("composite", "the Poisson equation's Laplacian: 'composite' (the divergence of the "
+                      "projection's own gradient: an exact projection) or 'morris' (Morris et al. 1997 / "
+                      "Brookshaw, ghost wall pressures: approximate)"),
+        "pressure_stabilisation": (0.01, "'composite' only: the weight e of the Morris Laplacian added to the "
+                                   "composite one, K = D G + e L (0 = the exact projection, whose matrix has "
+                                   "near-null checkerboard modes; >= 0)"),
+        "surface_pressure": ("hydrostatic", "Dirichlet value of the surface rows: 'hydrostatic' (-rho0 (d/2) n . g, "
+                             "the pressure half a spacing inside the fluid's edge) or 'zero'"),
+        "pressure_source": ("divergence-free", "'divergence-free' (rho0/dt div v*, Cummins & Rudman 1999) or "
+                            "'combined' (plus density_relaxation x the density-invariant source (rho - rho0)/dt^2 "
+                            "of Shao & Lo 2003, where the surface does not truncate the kernel)"),
+        "density_relaxation": (0.05, "weight of the density-invariant source in 'combined' (0 < relax <= 1)"),
+        "particle_shifting": (0.0, "particle shifting coefficient A of D = A h_k |v| dt (0 = off)"),
+        "kernel_gradient": ("thomas-couchman", "kernel gradient of the projection: 'thomas-couchman' (monotone, "
+                            "no pairing) or 'm4'"),
+        "linear_solver": ("cg", f"the Poisson solve: {', '.join(SOLVERS)} (pressure_solver.py)"),
+        "solver_tolerance": (1e-8, "relative residual of the iterative solves (> 0)"),
+        "max_solver_iterations": (1000, "iteration cap of the iterative solves (>= 1)"),
+        "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
+    }
+
+    def resolved_options(self, scene: Scene) -> dict:
+        given = dict(scene.backend_options)
+        unknown = sorted(set(given) - set(self.options))
+        if unknown:
+            raise BackendOptionError(f"unknown option(s) {', '.join(unknown)} for backend '{self.name}'; "
+                                     f"allowed: {', '.join(sorted(self.options))}")
+        opts = {k: v[0] for k, v in self.options.items()}
+        opts.update(given)
+        for key, allowed in (("laplacian", LAPLACIANS), ("surface_pressure", ("hydrostatic", "zero")), ("pressure_source", SOURCES),
+                             ("kernel_gradient", tuple(GRADIENTS)), ("linear_solver", SOLVERS)):
+            if opts[key] not in allowed:
+                raise BackendOptionError(f"backend option {key} must be one of {', '.join(allowed)}; "
+                                         f"got {opts[key]!r}")
+        if opts["linear_solver"] == "amg" and not amg_available():
+            raise BackendOptionError("backend option linear_solver = 'amg' needs pyamg, which is not installed "
+                                     "(pip install pyamg); or use 'cg' or 'direct'")
+        for key, lo, strict in (("density_relaxation", 0.0, True), ("pressure_stabilisation", 0.0, False), ("particle_shifting", 0.0, False),
+                                ("solver_tolerance", 0.0, True), ("neighbour_skin", 0.0, True)):
+            v = opts[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or not (v > lo if strict else v >= lo):
+                raise BackendOptionError(f"backend option {key} must be a number {'>' if strict else '>='} {lo:g}, "
+                                         f"got {v!r}")
+        if opts["density_relaxation"] > 1.0:
+            raise BackendOptionError(f"backend option density_relaxation must be <= 1, got {opts['density_relaxation']!r}")
+        v = opts["max_solver_iterations"]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise BackendOptionError(f"backend option max_solver_iterations must be a whole number >= 1, got {v!r}")
+        if "surface_tension" in scene.physics:
+            missing = sorted({m.name for m in scene.materials if m.surface_tension is None})
+            if missing:
+                raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
+                                         f"{', '.join(missing)} (materials.toml key surface_tension)")
+        if "dt" not in scene.numerics:
+            raise BackendOptionError(f"backend '{self.name}' takes the case's time step: case '{scene.case}' "
+                                     "gives no numerics.dt")
+        return opts
+
+    def compiled_parts(self, scene: Scene) -> frozenset[str]:
+        return frozenset({"isph-ppe:capillary" if "surface_tension" in scene.physics else "isph-ppe:flow"})
+
+    def run(self, scene: Scene, progress=None) -> RunOutput:
+        check_supported(self, scene)
+        opts = self.resolved_options(scene)
+        return _Run(scene, opts).run(self.name, progress)
+
+
+class _Assembled(NamedTuple):
+    """A step's system: its unknowns among the pressure columns (the fluid rows, then the
+    neighbour list's wall rows) and what the projection needs of it."""
+    unknown: np.ndarray          # the columns whose pressure is solved for
+    p_known: np.ndarray          # (n_f + n_w,) the known pressures [Pa]: surface rows' Dirichlet values, 0 else
+    g2: sp.csr_matrix            # G's x rows then y rows over all columns (2 n_f x (n_f + n_w))
+    wet: np.ndarray              # (n_w,) the walls taken as wet in this system
+    nf: int
+
+    def guess(self, p, fluid, walls):
+        """The last step's pressure on the unknowns: the solve's starting point."""
+        return np.concatenate((p[fluid], p[walls]))[self.unknown]
+
+    def gradient(self, pc):
+        """(n_f, 2) G p [Pa m-1] of the column pressures ``pc``."""
+        return (self.g2 @ pc).reshape(2, -1).T
+
+    def wet_split(self, pc, vnew, vol_f, vol_w, dt):
+        """The next wet/dry split of the walls: a wet wall stays wet while its pressure is >= 0; a
+        dry wall wets when the projected flow compresses it (its divergence below
+        -DRY_TOLERANCE / dt)."""
+        nf = self.nf
+        mv = np.concatenate((vol_f * vnew[:, 0], vol_f * vnew[:, 1]))
+        div = -(self.g2.T @ mv)[nf:] / vol_w               # D u at the walls [s-1]
+        return np.where(self.wet, pc[nf:] >= 0.0, div < -DRY_TOLERANCE / dt)
+
+
+def _columns(a: sp.csr_matrix, column: np.ndarray, m: int) -> sp.csr_matrix:
+    """The columns of ``a`` that ``column`` numbers (>= 0), renumbered 0 .. m - 1."""
+    a = a.tocsr()
+    keep = column[a.indices] >= 0
+    rows = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
+    counts = np.bincount(rows[keep], minlength=a.shape[0])
+    indptr = np.concatenate(([0], np.cumsum(counts)))
+    return sp.csr_matrix((a.data[keep], column[a.indices[keep]], indptr), shape=(a.shape[0], m))
+
+
+class _Run:
+    """One run's arrays and its step (the particles in cell order)."""
+
+    def __init__(self, scene: Scene, opts: dict):
+        self.scene = scene
+        self.opts = opts
+        num = scene.numerics
+        d = scene.spacing
+        self.d = d
+        self.hk = hk = scene.hk
+        self.dt = float(num["dt"])
+        self.skin = float(opts["neighbour_skin"]) * d
+        self.threshold = float(num.get("surface_threshold", 0.15)) * d
+        self.ramp = float(num.get("gravity_ramp_time", 0.0))
+        order = cell_order(np.ascontiguousarray(scene.position, dtype=np.float64), 2.0 * hk + self.skin)
+        self.order = order
+        self.inv = np.empty_like(order)
+        self.inv[order] = np.arange(len(order))
+        self.kind = np.ascontiguousarray(scene.kind[order], dtype=np.int8)
+        mat = scene.material[order]
+        n = self.n = len(order)
+        self.rho0 = np.array([scene.materials[m].density for m in mat], dtype=np.float64)
+        nu = np.array([scene.materials[m].kinematic_viscosity for m in mat], dtype=np.float64)
+        self.viscous = "viscosity" in scene.physics
+        self.mu = self.rho0 * nu if self.viscous else np.zeros(n)
+        self.nu_max = float(nu[self.kind == FLUID].max()) if self.viscous and np.any(self.kind == FLUID) else 0.0
+        self.pos = np.ascontiguousarray(scene.position[order], dtype=np.float64)
+        self.vel = np.ascontiguousarray(scene.velocity[order], dtype=np.float64)
+        self.vel[self.kind != FLUID] = 0.0
+        self.mass = np.ascontiguousarray(scene.mass[order], dtype=np.float64)
+        self.volume = self.mass / self.rho0
+        self.g = scene.gravity if "gravity" in scene.physics else (0.0, 0.0)
+        self.bounds = np.array(scene.bounds, dtype=np.float64)
+        self.surface_on = "free_surface" in scene.physics
+        self.tension = "surface_tension" in scene.physics
+        self.gamma = (np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
+                      if self.tension else np.zeros(n))
+        self.cap = capillary_work(self.tension, n, self.gamma, mode=MODE_SURFACE_ENERGY, threshold=self.threshold,
+                                  fit_radius=8.0 * d, smoothing=1, balance=False, chain_ends=END_NEUTRAL,
+                                  support_normal=False)
+        self.grad_mode = GRADIENTS[opts["kernel_gradient"]]
+        self.composite = opts["laplacian"] == "composite"
+        self.hydrostatic_surface = opts["surface_pressure"] == "hydrostatic"
+        self.stabilisation = float(opts["pressure_stabilisation"]) if self.composite else 1.0
+        self.relax = float(opts["density_relaxation"]) if opts["pressure_source"] == "combined" else 0.0
+        self.shifting = float(opts["particle_shifting"])
+        self.solver = PressureSolver(opts["linear_solver"], float(opts["solver_tolerance"]),
+                                     int(opts["max_solver_iterations"]))
+        self.p = np.zeros(n)
+        self.p_frame = np.zeros(n)
+        self.rho = self.rho0.copy()
+        self.visc = np.zeros((n, 2))
+        self.acc = np.zeros((n, 2))
+        self.normal = np.zeros((n, 2))
+        self.flags = np.zeros(n, dtype=np.int8)
+        self.shift_work = np.zeros((n, 2))
+        self.ones = np.ones(n)
+        self.nl = build_list(self.pos, self.kind, 2.0 * hk + self.skin)
+        self.clock = PhaseClock()
+
+    # ------------------------------------------------------------------ the step
+    def step(self, k: int):
+        """One step from t = k dt: (status, rebuilt, iterations, converged, solve seconds, ke, vmax, shift)."""
+        dt, hk = self.dt, self.hk
+        gf = gravity_factor(k * dt, self.ramp)
+        clock = self.clock
+        with clock.phase("neighbour_search"):
+            status, rebuilt, self.nl = refresh(self.nl, self.pos, self.kind, self.skin, self.bounds)
+        if status != STATUS_OK:
+            return status, rebuilt, 0, True, 0.0, 0.0, 0.0, 0.0
+        nl = self.nl
+        fluid = nl.fluid
+        pos, vel, kind = self.pos, self.vel, self.kind
+        with clock.phase("surface"):
+            if self.surface_on:
+                surface_layer(pos, kind, fluid, nl.start, nl.index, hk, self.threshold, self.flags, self.normal)
+            ops.flag_isolated(pos, fluid, nl.start, nl.index, hk, self.flags)
+            if not np.any(self.flags[fluid]) and fluid.shape[0]:
+                # no free surface (a closed domain): the pressure is fixed by one reference particle,
+                # the highest, at p = 0 (the level of a gauge pressure is free without a free surface)
+                self.flags[fluid[np.argmax(pos[fluid, 1])]] = 1
+            if self.tension:
+                capillary_acceleration(pos, kind, self.mass, self.rho0, nl, hk, 0, self.cap)
+        with clock.phase("explicit_terms"):
+            acc = self.acc
+            acc[:, 0] = gf * self.g[0]
+            acc[:, 1] = gf * self.g[1]
+            if self.viscous:
+                viscous_acceleration(pos, vel, self.mass, self.rho0, self.mu, kind, fluid, nl.start, nl.index, hk,
+                                     0.0, 0.0, self.visc)
+                acc[fluid] += self.visc[fluid]
+            if self.tension:
+                acc[fluid] += self.cap.acc[fluid]
+            vstar = vel[fluid] + dt * acc[fluid]
+        # the walls' wet/dry split (an active set): a wall carries a pressure unknown and its
+        # divergence constraint while it is wet; a wet wall whose pressure comes out negative (it
+        # would pull the fluid) dries, a dry wall that the projected flow would compress wets, and
+        # the solve is repeated (at most WET_PASSES times) until the split holds
+        walls = nl.walls
+        wet = self.p[walls] >= 0.0
+        its, solve_s, ok = 0, 0.0, True
+        for _ in range(WET_PASSES):
+            with clock.phase("pressure_assembly"):
+                kmat, b, assembled = self._assemble(vstar, gf, wet)
+            t0 = time.perf_counter()
+            with clock.phase("pressure_solve"):
+                x, n_its, converged = self.solver.solve(kmat, b, assembled.guess(self.p, fluid, walls), True)
+            solve_s += time.perf_counter() - t0
+            its += n_its
+            ok = ok and converged
+            pc = assembled.p_known.copy()
+            pc[assembled.unknown] = x
+            grad = assembled.gradient(pc)
+            vnew = vstar - dt * grad / self.rho0[fluid][:, None]
+            split = assembled.wet_split(pc, vnew, self.volume[fluid], self.volume[walls], dt)
+            if np.array_equal(split, wet):
+                break
+            wet = split
+        self.dry_walls = int(np.count_nonzero(~wet))
+        with clock.phase("update"):
+            nf = fluid.shape[0]
+            self.p[:] = 0.0
+            self.p[fluid] = pc[:nf]
+            self.p[walls] = pc[nf:]
+            vel[fluid] = vnew
+            pos[fluid] += dt * vnew
+            s2 = np.sum(vnew * vnew, axis=1)
+            finite = bool(np.all(np.isfinite(s2)) and np.all(np.isfinite(pos[fluid])))
+            ke = float(0.5 * np.sum(self.mass[fluid] * s2))
+            vmax = float(np.sqrt(s2.max())) if nf else 0.0
+            b_ = self.bounds
+            inside = bool(np.all((pos[fluid, 0] >= b_[0]) & (pos[fluid, 0] <= b_[1])
+                                 & (pos[fluid, 1] >= b_[2]) & (pos[fluid, 1] <= b_[3])))
+            shift = 0.0
+            if self.shifting > 0.0 and finite:
+                shift = shift_particles(pos, vel, self.mass, self.rho0, self.flags, fluid, nl.start, nl.index, hk,
+                                        self.shifting, dt, self.shift_work)
+        if not finite:
+            return STATUS_NONFINITE, rebuilt, its, ok, solve_s, ke, vmax, shift
+        if not inside:
+            return STATUS_LEFT_DOMAIN, rebuilt, its, ok, solve_s, ke, vmax, shift
+        return STATUS_OK, rebuilt, its, ok, solve_s, ke, vmax, shift
+
+    def _assemble(self, vstar, gf, wet):
+        """The step's system K p = b (``projection_operators``' notes) on the unknowns: the fluid
+        rows off the surface and the wet walls that have fluid within their support.  Three
+        sparse products: G restricted to the unknowns, G' W G, and the Morris stabilisation."""
+        nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
+        fluid, walls = nl.fluid, nl.walls
+        nf, nw = fluid.shape[0], walls.shape[0]
+        local = np.full(self.n, -1, dtype=np.int64)
+        local[fluid] = np.arange(nf)
+        local[walls] = nf + np.arange(nw)
+        surf = self.flags[fluid] != 0
+        vol = self.volume[fluid]
+        rho0 = self.rho0[fluid]
+        gi, gj, gxs, gys = ops.gradient_matrix(pos, kind, self.volume, local, self.flags, fluid, nl.start, nl.index,
+                                               hk, self.grad_mode)
+        nnz = gi[-1]
+        g2 = sp.csr_matrix((np.concatenate((gxs, gys)), np.concatenate((gj, gj)),
+                            np.concatenate((gi, nnz + gi[1:]))), shape=(2 * nf, nf + nw))
+        seen = np.bincount(gj, minlength=nf + nw) > 0        # a column some fluid row's gradient reads
+        unknown_mask = np.concatenate((~surf, wet & seen[nf:]))
+        unknown = np.flatnonzero(unknown_mask)
+        m = unknown.shape[0]
+        column = np.full(nf + nw, -1, dtype=np.int64)
+        column[unknown] = np.arange(m)
+        g2u = _columns(g2, column, m)
+        source = np.zeros(m)
+        if self.relax > 0.0:
+            summation_density(pos, self.mass, fluid, nl.start, nl.index, hk, self.rho)
+            full = np.empty(nf, dtype=np.int8)
+            ops.complete_support(pos, kind, self.flags, fluid, nl.start, nl.index, hk, full)
+            s_f = np.where(full == 1, self.relax * (self.rho[fluid] / rho0 - 1.0) / dt, 0.0)
+            source[: np.count_nonzero(~surf)] = (vol * s_f)[~surf]
+        # the known pressures: the surface rows' Dirichlet values (dry walls and the rest: 0)
+        p_known = np.zeros(nf + nw)
+        if self.hydrostatic_surface:
+            p_known[:nf][surf] = self._surface_values(fluid, gf)
+        ka = g2 @ p_known
+        mv = np.concatenate((vol * (vstar[:, 0] - dt * ka[:nf] / rho0), vol * (vstar[:, 1] - dt * ka[nf:] / rho0)))
+        b = (g2u.T @ mv + source) / dt
+        kmat = None
+        weight = self.stabilisation
+        if weight > 0.0:
+            rows = np.concatenate((fluid, walls))[unknown]
+            li, lj, lw = ops.morris_matrix(pos, kind, self.volume, self.rho0, local, rows, nl.start, nl.index, hk)
+            lap = sp.csr_matrix((lw, lj, li), shape=(m, nf + nw))
+            kmat = weight * _columns(lap, column, m)
+            b -= weight * (lap @ p_known)
+        if self.composite:
+            w2 = np.concatenate((vol / rho0, vol / rho0))
+            kc = (g2u.T.tocsr() @ sp.csr_matrix((g2u.data * np.repeat(w2, np.diff(g2u.indptr)), g2u.indices,
+                                                 g2u.indptr), shape=g2u.shape))
+            kmat = kc if kmat is None else kc + kmat
+        return kmat.tocsr(), b, _Assembled(unknown, p_known, g2, wet, nf)
+
+    def _surface_values(self, fluid, gf):
+        """p_s = -rho0 (d / 2) n . g of the surface rows: the hydrostatic pressure half a spacing
+        inside the surface (the outermost particles sit d / 2 inside the fluid's edge), no
+        dynamic part.  Negative under an overhang, as a hanging column's is."""
+        surf = fluid[self.flags[fluid] != 0]
+        n = self.normal[surf]
+        return -self.rho0[surf] * 0.5 * self.d * gf * (n[:, 0] * self.g[0] + n[:, 1] * self.g[1])
+
+    # ------------------------------------------------------------------ frames
+    def frame_fields(self, t):
+        nl = self.nl
+        gf = gravity_factor(t, self.ramp)
+        self.p_frame[:] = self.p
+        summation_density(self.pos, self.mass, nl.fluid, nl.start, nl.index, self.hk, self.rho)
+        if self.surface_on:
+            surface_layer(self.pos, self.kind, nl.fluid, nl.start, nl.index, self.hk, self.threshold, self.flags,
+                          self.normal)
+            ops.flag_isolated(self.pos, nl.fluid, nl.start, nl.index, self.hk, self.flags)
+        if self.tension:
+            fit_frame_curvature(self.pos, self.kind, nl, self.hk, self.cap)
+
+    def run(self, name: str, progress) -> RunOutput:
+        scene, dt = self.scene, self.dt
+        inv = self.inv
+        frame_vars = (("x", "y", "u", "v", "p", "rho") + (("is_surface",) if self.surface_on else ())
+                      + (("curvature",) if self.tension else ()))
+        frames: dict[str, list] = {k: [] for k in frame_vars}
+        frame_times: list[float] = []
+
+        def take_frame(t):
+            self.frame_fields(t)
+            frame_times.append(t)
+            frames["x"].append(self.pos[inv, 0].copy())
+            frames["y"].append(self.pos[inv, 1].copy())
+            frames["u"].append(self.vel[inv, 0].copy())
+            frames["v"].append(self.vel[inv, 1].copy())
+            frames["p"].append(self.p_frame[inv].copy())
+            frames["rho"].append(self.rho[inv].copy())
+            if self.surface_on:
+                frames["is_surface"].append(self.flags[inv].astype(np.int8))
+            if self.tension:
+                frames["curvature"].append(self.cap.kappa[inv].copy())
+
+        out_steps = sorted({int(round(float(x) / dt)) for x in scene.output_times})
+        steps_total = out_steps[-1]
+        log = {key: np.zeros(steps_total + 1) for key in ("time", "dt", "iterations", "converged", "solve_time",
+                                                           "kinetic_energy", "max_speed", "shift_max")}
+        # compile (or load from numba's cache) before the clock starts: one step on copies, undone
+        with self.clock.phase("compilation"):
+            saved = (self.pos.copy(), self.vel.copy())
+            self.step(0)
+            self.frame_fields(0.0)
+            self.pos[:], self.vel[:] = saved
+            self.p[:] = 0.0
+            self.nl = build_list(self.pos, self.kind, 2.0 * self.hk + self.skin)
+        compiled = self.clock.seconds.get("compilation", 0.0)
+        self.clock._stop_listening()
+        self.clock = PhaseClock()
+        self.clock.seconds["compilation"] = compiled
+        clock = self.clock
+        wall0 = time.perf_counter()
+        with clock.phase("output"):
+            if out_steps[0] == 0:
+                take_frame(0.0)
+                out_steps = out_steps[1:]
+        budget = EnergyBudget(self.pos, self.vel, self.mass, self.kind == FLUID, self.g, self.tension)
+        k = 0
+        rebuilds = 0
+        status = STATUS_OK
+        stop = None
+        energy_broken = False
+        for k_out in out_steps:
+            while k < k_out and status == STATUS_OK:
+                status, rebuilt, its, ok, solve_s, ke, vmax, shift = self.step(k)
+                rebuilds += rebuilt
+                log["time"][k] = (k + 1) * dt
+                log["dt"][k] = dt
+                log["iterations"][k] = its
+                log["converged"][k] = 1.0 if ok else 0.0
+                log["solve_time"][k] = solve_s
+                log["kinetic_energy"][k] = ke
+                log["max_speed"][k] = vmax
+                log["shift_max"][k] = shift
+                k += 1
+            t = k * dt
+            if status != STATUS_OK:
+                break
+            with clock.phase("output"):
+                take_frame(t)
+            if budget.broken(self.pos, self.vel):
+                energy_broken = True
+                break
+            stop = stop_requested(progress, t, scene.end_time,
+                                  f"{k} steps, {np.mean(log['iterations'][:k]):.1f} solver iterations a step")
+            if stop is not None:
+                break
+        wall_time = time.perf_counter() - wall0
+        out = _output(frame_times, frames, log, k)
+        out.info.update(self._info(k, log, rebuilds, wall_time))
+        if status != STATUS_OK:
+            criterion = _CRITERIA[status]
+            count = offending_particles(criterion, self.pos, self.vel, self.kind == FLUID, scene.bounds)
+            raise SimulationBlowUp(
+                f"{name}: {_STATUS_TEXT[status]} at t = {k * dt:.6g} s (step {k})"
+                + (f"; {count} fluid particles" if count is not None else ""),
+                partial=out, time=k * dt, criterion=criterion, step=k, particles=count)
+        if energy_broken:
+            raise budget.blow_up(name, self.pos, self.vel, k * dt, k, out)
+        if stop is not None:
+            raise stop.with_partial(out)
+        return out
+
+    def _info(self, k, log, rebuilds, wall_time) -> dict:
+        hk, dt = self.hk, self.dt
+        n = self.n
+        nfluid = int(np.count_nonzero(self.kind == FLUID))
+        vmax_run = float(log["max_speed"][:k].max()) if k else 0.0
+        g = math.hypot(*self.g)
+        limits = {"cfl": 0.25 * hk / vmax_run if vmax_run > 0 else math.inf,
+                  "viscous": VISCOUS_EULER_LIMIT * hk * hk / self.nu_max if self.nu_max > 0 else math.inf,
+                  "force": 0.25 * math.sqrt(hk / g) if g > 0 else math.inf}
+        if self.tension:
+            limits["capillary"] = min(capillary_dt_limit(r, g_, hk)
+                                      for r, g_ in set(zip(self.rho0.tolist(), self.gamma.tolist())))
+        return {
+            "steps": k,
+            "solver_wall_time_s": wall_time,
+            "particle_steps_per_s": n * k / wall_time if wall_time > 0 else float("nan"),
+            "fluid_particle_steps_per_s": nfluid * k / wall_time if wall_time > 0 else float("nan"),
+            "mean_pressure_iterations": float(log["iterations"][:k].mean()) if k else 0.0,
+            "max_pressure_iterations": int(log["iterations"][:k].max()) if k else 0,
+            "mean_pressure_solve_s": float(log["solve_time"][:k].mean()) if k else 0.0,
+            "unconverged_pressure_solves": int(k - log["converged"][:k].sum()),
+            "neighbour_rebuilds": rebuilds,
+            "kernel_scale_m": hk,
+            "support_radius_m": 2 * hk,
+            "explicit_integrator": "euler",
+            "viscous_number": dt * self.nu_max / hk ** 2,
+            "artificial_viscosity_m2_s": 0.0,
+            "artificial_to_physical_viscosity": 0.0,
+            "max_cfl_number": vmax_run * dt / hk,
+            "binding_dt_criterion": min(limits, key=limits.get),
+            "dt_criteria_broken": ", ".join(f"{key} ({val:.3g} s)" for key, val in limits.items() if val < dt)
+                                  or "none",
+            **{f"dt_limit_{key}_s": val for key, val in limits.items()},
+            **self.clock.info(wall_time),
+            **{f"option_{key}": val for key, val in self.opts.items()},
+        }
+
+
+def _output(frame_times, frames, log, k) -> RunOutput:
+    return RunOutput(
+        frame_times=np.array(frame_times),
+        frames={key: np.array(val) for key, val in frames.items()},
+        step_times=log["time"][:k].copy(),
+        diagnostics={
+            "dt": log["dt"][:k].copy(),
+            "pressure_iterations": log["iterations"][:k].copy(),
+            "pressure_solve_time": log["solve_time"][:k].copy(),
+            "correction_converged": log["converged"][:k].astype(np.int8),
+            "kinetic_energy": log["kinetic_energy"][:k].copy(),
+            "max_speed": log["max_speed"][:k].copy(),
+            "particle_shift_max": log["shift_max"][:k].copy(),
+        },
+    )

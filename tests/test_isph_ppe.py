@@ -1,0 +1,103 @@
+"""isph-ppe, the projection backend: its projection against the properties it is built on
+(a resting column is an exact discrete equilibrium; the projection never adds kinetic energy),
+the pressure of a column against rho0 g (H - y), and its options."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sphbench.cases import load_case
+from sphbench.scene_builder import build_scene
+from sphbench.solvers.interface import FLUID, BackendOptionError
+from sphbench.solvers.isph_ppe.backend import ISPHPPE, _Run
+
+H = 0.04   # the hydrostatic case's depth [m]
+
+
+def _scene(resolution=10, overrides=(), options=None):
+    case = load_case("hydrostatic", ["physics.gravity_ramp_time=0", *overrides])
+    run = case.runs({"resolution": resolution})[0]
+    return build_scene(run, options)
+
+
+def _step(scene):
+    backend = ISPHPPE()
+    r = _Run(scene, backend.resolved_options(scene))
+    status = r.step(0)
+    assert status[0] == 0
+    return r
+
+
+def test_a_resting_column_is_held_by_its_first_projection():
+    """From rest, one step of gravity: the projected velocity is a small fraction of dt g (the
+    walls' pressures are unknowns, the surface's the hydrostatic value half a spacing in), and
+    the pressure below the surface layer is rho0 g (H - y) within 1 %."""
+    r = _step(_scene(20))
+    fluid = r.nl.fluid
+    dtg = r.dt * 9.81
+    speed = np.hypot(r.vel[fluid, 0], r.vel[fluid, 1])
+    assert np.sqrt(np.mean(speed ** 2)) < 0.05 * dtg
+    y = r.pos[fluid, 1]
+    deep = y < H - 2 * r.hk
+    exact = 1000.0 * 9.81 * (H - y[deep])
+    assert np.sqrt(np.mean((r.p[fluid][deep] - exact) ** 2)) / np.sqrt(np.mean(exact ** 2)) < 0.01
+
+
+@pytest.mark.parametrize("stabilisation", [0.0, 0.01, 1.0])
+def test_the_projection_never_adds_kinetic_energy(stabilisation):
+    """K = D G + e L with L symmetric positive semidefinite is >= D G, so v* - dt/rho0 G p is no
+    longer (in the mass norm) than v*: here for a random v* (no gravity, zero surface values, so
+    that only the projection acts)."""
+    scene = _scene(10, ["physics.gravity=0"], {"pressure_stabilisation": stabilisation,
+                                               "surface_pressure": "zero", "linear_solver": "direct"
+                                               if stabilisation > 0 else "cg", "max_solver_iterations": 20000})
+    r = _Run(scene, ISPHPPE().resolved_options(scene))
+    rng = np.random.default_rng(7)
+    fluid = r.nl.fluid
+    r.vel[fluid] = rng.normal(size=(fluid.shape[0], 2))
+    ke0 = 0.5 * np.sum(r.mass[fluid] * np.sum(r.vel[fluid] ** 2, axis=1))
+    r.step(0)
+    ke1 = 0.5 * np.sum(r.mass[fluid] * np.sum(r.vel[fluid] ** 2, axis=1))
+    assert ke1 <= ke0 * (1 + 1e-9)
+    assert ke1 < 0.9 * ke0      # and it does remove the divergent part of a random field
+
+
+def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
+    """With e = 0 the projection is exact: G' M v^(n+1) = 0 on every unknown (the fluid off the
+    surface and the wet walls), the discrete statement of D v^(n+1) = 0."""
+    scene = _scene(10, options={"pressure_stabilisation": 0.0, "solver_tolerance": 1e-12,
+                                "max_solver_iterations": 20000})
+    r = _Run(scene, ISPHPPE().resolved_options(scene))
+    fluid, walls = r.nl.fluid, r.nl.walls
+    vstar = r.vel[fluid] + r.dt * np.array([0.0, -9.81])
+    wet = np.ones(walls.shape[0], dtype=bool)
+    kmat, b, asm = r._assemble(vstar, 1.0, wet)
+    x, _, ok = r.solver.solve(kmat, b, np.zeros(b.shape[0]), True)
+    assert ok
+    pc = asm.p_known.copy()
+    pc[asm.unknown] = x
+    vnew = vstar - r.dt * asm.gradient(pc) / 1000.0
+    vol = r.volume[fluid]
+    residual = asm.g2.T @ np.concatenate((vol * vnew[:, 0], vol * vnew[:, 1]))
+    scale = asm.g2.T @ np.concatenate((vol * vstar[:, 0], vol * vstar[:, 1]))
+    assert np.abs(residual[asm.unknown]).max() < 1e-6 * np.abs(scale).max()
+
+
+def test_options_are_checked_by_name_and_value():
+    scene = _scene(10)
+    backend = ISPHPPE()
+    for bad, words in (({"laplacian": "spectral"}, "laplacian"), ({"pressure_stabilisation": -1}, "pressure_stabilisation"),
+                       ({"density_relaxation": 2.0}, "density_relaxation"), ({"max_solver_iterations": 0}, "max_solver_iterations"),
+                       ({"no_such": 1}, "no_such")):
+        scene.backend_options = bad
+        with pytest.raises(BackendOptionError, match=words):
+            backend.resolved_options(scene)
+
+
+def test_a_column_without_free_surface_keeps_a_reference_pressure():
+    """No free-surface module: the pressure level is fixed at one particle (else the Poisson
+    equation with walls only would be singular) and the run goes on."""
+    scene = _scene(10, ["physics.modules=['gravity', 'viscosity']", "time.end=0.004", "time.output_interval=0.002"])
+    out = ISPHPPE().run(scene)
+    fluid = scene.kind == FLUID
+    assert np.all(np.isfinite(out.frames["p"][-1][fluid]))

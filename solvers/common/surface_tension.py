@@ -140,16 +140,25 @@ def capillary_work(on: bool, n: int, gamma, mode: int = MODE_LAYER, threshold: f
                      side=np.full((m, 2), -1, dtype=np.int64))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal):
+    """:func:`outermost_layer` with walls covering: the layer of the surface tension, whose
+    contact line is the walls' business."""
+    outermost_layer(pos, kind, rows, start, index, hk, threshold, True, flags, normal)
+
+
+@njit(cache=True, parallel=True)
+def outermost_layer(pos, kind, rows, start, index, hk, threshold, walls_cover, flags, normal):
     """Flag the outermost layer of fluid particles and give each fluid particle
     its outward unit normal (zero where the centroid offset vanishes).
 
     A particle is in the layer when (i) its centroid offset, eq. (10) with the
     solver's kernel, exceeds ``threshold`` [m] (it is near the surface), and
-    (ii) no other particle, fluid or wall, lies in the 45-degree cone ahead of
-    it along its normal within the kernel support (nothing between it and the
-    gas: the test of Marrone et al. 2010's "umbrella" in a simpler form).  The
+    (ii) no other particle, fluid or (when ``walls_cover``) wall, lies in the 45-degree
+    cone ahead of it along its normal within the kernel support (nothing between it and
+    the gas: the test of Marrone et al. 2010's "umbrella" in a simpler form).  Without
+    ``walls_cover`` a fluid particle whose cone holds only wall (the tip of a front running
+    over a floor, a corner particle under a wall that goes on into the gas) is in the layer.  The
     normal is the direction away from the kernel centroid.  ``rows``: the fluid rows
     (every other row gets no flag and a zero normal)."""
     support = 2.0 * hk
@@ -173,6 +182,8 @@ def surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal):
         covered = False
         for k in range(start[i], start[i + 1]):
             j = index[k]
+            if not walls_cover and kind[j] != FLUID:
+                continue
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
             if dx * dx + dy * dy < support * support:

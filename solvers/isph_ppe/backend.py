@@ -51,7 +51,7 @@ from ..common.particle_shifting import shift_particles
 from ..common.phase_clock import PhaseClock
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, EnergyBudget, offending_particles
 from ..common.surface_tension import (END_NEUTRAL, MODE_SURFACE_ENERGY, capillary_acceleration, capillary_dt_limit,
-                                      capillary_work, fit_frame_curvature, surface_layer)
+                                      capillary_work, fit_frame_curvature, outermost_layer)
 from ..common.viscosity import viscous_acceleration
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene, SimulationBlowUp,
                          check_supported, stop_requested)
@@ -93,6 +93,15 @@ class ISPHPPE(Backend):
                                    "near-null checkerboard modes; >= 0)"),
         "surface_pressure": ("hydrostatic", "Dirichlet value of the surface rows: 'hydrostatic' (-rho0 (d/2) n . g, "
                              "the pressure half a spacing inside the fluid's edge) or 'zero'"),
+        "wall_pressure": ("solved", "the walls' pressure: 'solved' (wall particles near the fluid carry an unknown "
+                          "and a divergence constraint, dry where their pressure would be negative; Shao & Lo "
+                          "2003) or 'extrapolated' (Adami et al. 2012's p_w from the fluid's, dry where negative)"),
+        "wall_constraint": ("normal", "'solved' walls: what a wet wall constrains, 'normal' (the fluid's velocity "
+                            "normal to the wall face, so that fluid may slide over it; the wall's pressure pushes "
+                            "along the normal) or 'full' (the SPH divergence at the wall particle)"),
+        "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
+                              "outermost_layer) with only 'fluid' covering a particle, so that a front's tip on a "
+                              "floor is free surface, or with 'walls-cover' too (the surface tension's layer)"),
         "pressure_source": ("divergence-free", "'divergence-free' (rho0/dt div v*, Cummins & Rudman 1999) or "
                             "'combined' (plus density_relaxation x the density-invariant source (rho - rho0)/dt^2 "
                             "of Shao & Lo 2003, where the surface does not truncate the kernel)"),
@@ -114,7 +123,7 @@ class ISPHPPE(Backend):
                                      f"allowed: {', '.join(sorted(self.options))}")
         opts = {k: v[0] for k, v in self.options.items()}
         opts.update(given)
-        for key, allowed in (("laplacian", LAPLACIANS), ("surface_pressure", ("hydrostatic", "zero")), ("pressure_source", SOURCES),
+        for key, allowed in (("laplacian", LAPLACIANS), ("surface_detection", ("fluid", "walls-cover")), ("wall_constraint", ("normal", "full")), ("wall_pressure", ("solved", "extrapolated")), ("surface_pressure", ("hydrostatic", "zero")), ("pressure_source", SOURCES),
                              ("kernel_gradient", tuple(GRADIENTS)), ("linear_solver", SOLVERS)):
             if opts[key] not in allowed:
                 raise BackendOptionError(f"backend option {key} must be one of {', '.join(allowed)}; "
@@ -159,12 +168,25 @@ class _Assembled(NamedTuple):
     unknown: np.ndarray          # the columns whose pressure is solved for
     p_known: np.ndarray          # (n_f + n_w,) the known pressures [Pa]: surface rows' Dirichlet values, 0 else
     g2: sp.csr_matrix            # G's x rows then y rows over all columns (2 n_f x (n_f + n_w))
+    g2d: sp.csr_matrix           # the constraints' G'' (D = -V^-1 G'' M), G itself but with wall_constraint "normal"
     wet: np.ndarray              # (n_w,) the walls taken as wet in this system
     nf: int
+    substitute: tuple | None     # extrapolated walls: (T, offset, E, c), all pressures = T p_f + offset
+
+    def columns(self, x):
+        """Every column's pressure [Pa] from the solution ``x`` on the unknowns."""
+        if self.substitute is None:
+            pc = self.p_known.copy()
+            pc[self.unknown] = x
+            return pc
+        pf = self.p_known[: self.nf].copy()
+        pf[self.unknown] = x
+        t, offset = self.substitute[:2]
+        return t @ pf + offset
 
     def guess(self, p, fluid, walls):
         """The last step's pressure on the unknowns: the solve's starting point."""
-        return np.concatenate((p[fluid], p[walls]))[self.unknown]
+        return (np.concatenate((p[fluid], p[walls])) if self.substitute is None else p[fluid])[self.unknown]
 
     def gradient(self, pc):
         """(n_f, 2) G p [Pa m-1] of the column pressures ``pc``."""
@@ -176,8 +198,32 @@ class _Assembled(NamedTuple):
         -DRY_TOLERANCE / dt)."""
         nf = self.nf
         mv = np.concatenate((vol_f * vnew[:, 0], vol_f * vnew[:, 1]))
-        div = -(self.g2.T @ mv)[nf:] / vol_w               # D u at the walls [s-1]
+        div = -(self.g2d.T @ mv)[nf:] / vol_w               # D u at the walls [s-1]
+        if self.substitute is not None:      # extrapolated walls: dry where the extrapolation is negative
+            _, _, ext, c = self.substitute
+            return (ext @ pc[:nf] + c) >= 0.0
         return np.where(self.wet, pc[nf:] >= 0.0, div < -DRY_TOLERANCE / dt)
+
+
+def _face_normals(pos, kind, faces, d) -> np.ndarray:
+    """(n, 2) each wall particle's unit normal, into the fluid: that of its nearest wall face
+    (the normals of the faces within d / 4 of the nearest one averaged, at a corner)."""
+    out = np.zeros((pos.shape[0], 2))
+    walls = np.flatnonzero(kind != FLUID)
+    if walls.shape[0] == 0 or not faces:
+        return out
+    p = pos[walls]
+    dist = np.empty((walls.shape[0], len(faces)))
+    for k, f in enumerate(faces):
+        a, b = np.asarray(f.start, dtype=float), np.asarray(f.end, dtype=float)
+        ab = b - a
+        s = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+        dist[:, k] = np.hypot(*(p - (a + s[:, None] * ab)).T)
+    near = dist <= dist.min(axis=1, keepdims=True) + 0.25 * d
+    n = near.astype(float) @ np.array([f.normal for f in faces], dtype=float)
+    length = np.hypot(n[:, 0], n[:, 1])
+    out[walls] = np.where(length[:, None] > 0, n / np.where(length > 0, length, 1.0)[:, None], 0.0)
+    return out
 
 
 def _columns(a: sp.csr_matrix, column: np.ndarray, m: int) -> sp.csr_matrix:
@@ -233,6 +279,7 @@ class _Run:
         self.grad_mode = GRADIENTS[opts["kernel_gradient"]]
         self.composite = opts["laplacian"] == "composite"
         self.hydrostatic_surface = opts["surface_pressure"] == "hydrostatic"
+        self.extrapolated_walls = opts["wall_pressure"] == "extrapolated"
         self.stabilisation = float(opts["pressure_stabilisation"]) if self.composite else 1.0
         self.relax = float(opts["density_relaxation"]) if opts["pressure_source"] == "combined" else 0.0
         self.shifting = float(opts["particle_shifting"])
@@ -248,6 +295,13 @@ class _Run:
         self.shift_work = np.zeros((n, 2))
         self.ones = np.ones(n)
         self.nl = build_list(self.pos, self.kind, 2.0 * hk + self.skin)
+        self.wall_normal = np.zeros((n, 2))
+        self.zero_normal = self.wall_normal.copy()
+        self.walls_cover = opts["surface_detection"] == "walls-cover"
+        self.normal_walls = opts["wall_constraint"] == "normal" and bool(scene.walls) \
+            and opts["wall_pressure"] == "solved"
+        if self.normal_walls:
+            self.wall_normal[:] = _face_normals(self.pos, self.kind, scene.walls, d)
         self.clock = PhaseClock()
 
     # ------------------------------------------------------------------ the step
@@ -265,7 +319,8 @@ class _Run:
         pos, vel, kind = self.pos, self.vel, self.kind
         with clock.phase("surface"):
             if self.surface_on:
-                surface_layer(pos, kind, fluid, nl.start, nl.index, hk, self.threshold, self.flags, self.normal)
+                outermost_layer(pos, kind, fluid, nl.start, nl.index, hk, self.threshold, self.walls_cover, self.flags,
+                                self.normal)
             ops.flag_isolated(pos, fluid, nl.start, nl.index, hk, self.flags)
             if not np.any(self.flags[fluid]) and fluid.shape[0]:
                 # no free surface (a closed domain): the pressure is fixed by one reference particle,
@@ -293,15 +348,14 @@ class _Run:
         its, solve_s, ok = 0, 0.0, True
         for _ in range(WET_PASSES):
             with clock.phase("pressure_assembly"):
-                kmat, b, assembled = self._assemble(vstar, gf, wet)
+                kmat, b, symmetric, assembled = self._assemble(vstar, gf, wet)
             t0 = time.perf_counter()
             with clock.phase("pressure_solve"):
-                x, n_its, converged = self.solver.solve(kmat, b, assembled.guess(self.p, fluid, walls), True)
+                x, n_its, converged = self.solver.solve(kmat, b, assembled.guess(self.p, fluid, walls), symmetric)
             solve_s += time.perf_counter() - t0
             its += n_its
             ok = ok and converged
-            pc = assembled.p_known.copy()
-            pc[assembled.unknown] = x
+            pc = assembled.columns(x)
             grad = assembled.gradient(pc)
             vnew = vstar - dt * grad / self.rho0[fluid][:, None]
             split = assembled.wet_split(pc, vnew, self.volume[fluid], self.volume[walls], dt)
@@ -334,9 +388,12 @@ class _Run:
         return STATUS_OK, rebuilt, its, ok, solve_s, ke, vmax, shift
 
     def _assemble(self, vstar, gf, wet):
-        """The step's system K p = b (``projection_operators``' notes) on the unknowns: the fluid
-        rows off the surface and the wet walls that have fluid within their support.  Three
-        sparse products: G restricted to the unknowns, G' W G, and the Morris stabilisation."""
+        """The step's system K p = b (``projection_operators``' notes) on its unknowns: the fluid
+        rows off the surface, and (``wall_pressure = "solved"``) the wet walls that have fluid
+        within their support; with ``"extrapolated"`` the walls' pressures are p_w = E p_f + c
+        (Adami et al. 2012) of the fluid's, substituted into G and L.  The sparse products: G
+        restricted to the unknowns, G' W G, and the Morris stabilisation (with the substitution
+        of extrapolated walls, two more)."""
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
         fluid, walls = nl.fluid, nl.walls
         nf, nw = fluid.shape[0], walls.shape[0]
@@ -346,18 +403,39 @@ class _Run:
         surf = self.flags[fluid] != 0
         vol = self.volume[fluid]
         rho0 = self.rho0[fluid]
-        gi, gj, gxs, gys = ops.gradient_matrix(pos, kind, self.volume, local, self.flags, fluid, nl.start, nl.index,
-                                               hk, self.grad_mode)
-        nnz = gi[-1]
-        g2 = sp.csr_matrix((np.concatenate((gxs, gys)), np.concatenate((gj, gj)),
-                            np.concatenate((gi, nnz + gi[1:]))), shape=(2 * nf, nf + nw))
-        seen = np.bincount(gj, minlength=nf + nw) > 0        # a column some fluid row's gradient reads
-        unknown_mask = np.concatenate((~surf, wet & seen[nf:]))
-        unknown = np.flatnonzero(unknown_mask)
+        g2 = self._gradient(local, self.zero_normal)
+        # the constraints D = -V^-1 G'' M: with wall_constraint = "normal" the walls' rows see the
+        # normal velocity only (G'' != G at the walls' columns, and K is not symmetric)
+        g2d = self._gradient(local, self.wall_normal) if self.normal_walls else g2
+        # the known pressures: the surface rows' Dirichlet values (dry walls and the rest: 0)
+        p_known = np.zeros(nf + nw)
+        if self.hydrostatic_surface:
+            p_known[:nf][surf] = self._surface_values(fluid, gf)
+        substitute = None
+        if self.extrapolated_walls:
+            ei, ej, ew, c = ops.wall_extrapolation(pos, kind, self.rho0, local, walls, nl.start, nl.index, hk,
+                                                   gf * self.g[0], gf * self.g[1])
+            kept = np.where(wet, np.diff(ei), 0)
+            keep = np.repeat(wet, np.diff(ei))
+            t = sp.csr_matrix((np.concatenate((np.ones(nf), ew[keep])), np.concatenate((np.arange(nf), ej[keep])),
+                               np.concatenate((np.arange(nf + 1), nf + np.cumsum(kept)))), shape=(nf + nw, nf))
+            offset = np.concatenate((np.zeros(nf), np.where(wet, c, 0.0)))
+            substitute = (t, offset, sp.csr_matrix((ew, ej, ei), shape=(nw, nf)), c)
+            known_all = t @ p_known[:nf] + offset          # every column's known part
+            g2c = (g2 @ t).tocsr()                          # G on the fluid pressures
+            g2dc = g2c
+            unknown = np.flatnonzero(~surf)
+        else:
+            known_all = p_known
+            g2c = g2
+            g2dc = g2d
+            seen = np.bincount(g2.indices, minlength=nf + nw) > 0    # a column some fluid row's gradient reads
+            unknown = np.flatnonzero(np.concatenate((~surf, wet & seen[nf:])))
         m = unknown.shape[0]
-        column = np.full(nf + nw, -1, dtype=np.int64)
+        column = np.full(g2c.shape[1], -1, dtype=np.int64)
         column[unknown] = np.arange(m)
-        g2u = _columns(g2, column, m)
+        g2u = _columns(g2c, column, m)
+        g2du = g2u if g2dc is g2c else _columns(g2dc, column, m)
         source = np.zeros(m)
         if self.relax > 0.0:
             summation_density(pos, self.mass, fluid, nl.start, nl.index, hk, self.rho)
@@ -365,27 +443,37 @@ class _Run:
             ops.complete_support(pos, kind, self.flags, fluid, nl.start, nl.index, hk, full)
             s_f = np.where(full == 1, self.relax * (self.rho[fluid] / rho0 - 1.0) / dt, 0.0)
             source[: np.count_nonzero(~surf)] = (vol * s_f)[~surf]
-        # the known pressures: the surface rows' Dirichlet values (dry walls and the rest: 0)
-        p_known = np.zeros(nf + nw)
-        if self.hydrostatic_surface:
-            p_known[:nf][surf] = self._surface_values(fluid, gf)
-        ka = g2 @ p_known
+        ka = g2 @ known_all
         mv = np.concatenate((vol * (vstar[:, 0] - dt * ka[:nf] / rho0), vol * (vstar[:, 1] - dt * ka[nf:] / rho0)))
-        b = (g2u.T @ mv + source) / dt
+        b = (g2du.T @ mv + source) / dt
         kmat = None
         weight = self.stabilisation
         if weight > 0.0:
-            rows = np.concatenate((fluid, walls))[unknown]
+            rows = np.concatenate((fluid, walls))[unknown] if substitute is None else fluid[unknown]
             li, lj, lw = ops.morris_matrix(pos, kind, self.volume, self.rho0, local, rows, nl.start, nl.index, hk)
             lap = sp.csr_matrix((lw, lj, li), shape=(m, nf + nw))
+            b -= weight * (lap @ known_all)
+            if substitute is not None:
+                lap = lap @ substitute[0]
             kmat = weight * _columns(lap, column, m)
-            b -= weight * (lap @ p_known)
         if self.composite:
             w2 = np.concatenate((vol / rho0, vol / rho0))
-            kc = (g2u.T.tocsr() @ sp.csr_matrix((g2u.data * np.repeat(w2, np.diff(g2u.indptr)), g2u.indices,
-                                                 g2u.indptr), shape=g2u.shape))
+            kc = (g2du.T.tocsr() @ sp.csr_matrix((g2u.data * np.repeat(w2, np.diff(g2u.indptr)), g2u.indices,
+                                                  g2u.indptr), shape=g2u.shape))
             kmat = kc if kmat is None else kc + kmat
-        return kmat.tocsr(), b, _Assembled(unknown, p_known, g2, wet, nf)
+        symmetric = g2dc is g2c
+        return kmat.tocsr(), b, symmetric, _Assembled(unknown, p_known, g2, g2d, wet, nf, substitute)
+
+    def _gradient(self, local, normal):
+        """G over the fluid and wall columns (``projection_operators.gradient_matrix``), its x rows
+        then its y rows."""
+        nl = self.nl
+        nf = nl.fluid.shape[0]
+        gi, gj, gxs, gys = ops.gradient_matrix(self.pos, self.kind, self.volume, local, self.flags, normal, nl.fluid,
+                                               nl.start, nl.index, self.hk, self.grad_mode)
+        nnz = gi[-1]
+        return sp.csr_matrix((np.concatenate((gxs, gys)), np.concatenate((gj, gj)), np.concatenate((gi, nnz + gi[1:]))),
+                             shape=(2 * nf, nf + nl.walls.shape[0]))
 
     def _surface_values(self, fluid, gf):
         """p_s = -rho0 (d / 2) n . g of the surface rows: the hydrostatic pressure half a spacing
@@ -402,8 +490,8 @@ class _Run:
         self.p_frame[:] = self.p
         summation_density(self.pos, self.mass, nl.fluid, nl.start, nl.index, self.hk, self.rho)
         if self.surface_on:
-            surface_layer(self.pos, self.kind, nl.fluid, nl.start, nl.index, self.hk, self.threshold, self.flags,
-                          self.normal)
+            outermost_layer(self.pos, self.kind, nl.fluid, nl.start, nl.index, self.hk, self.threshold,
+                            self.walls_cover, self.flags, self.normal)
             ops.flag_isolated(self.pos, nl.fluid, nl.start, nl.index, self.hk, self.flags)
         if self.tension:
             fit_frame_curvature(self.pos, self.kind, nl, self.hk, self.cap)

@@ -70,12 +70,14 @@ def _row_pointers(size):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_SUM)
-def gradient_matrix(pos, kind, volume, local, flags, rows, start, index, hk, grad_mode):
+def gradient_matrix(pos, kind, volume, local, flags, wall_normal, rows, start, index, hk, grad_mode):
     """G of the module notes in CSR form, (indptr, indices, gx, gy): a row per fluid row, a
     column per particle with a ``local`` number (the fluid, then the walls that carry a
     pressure); the diagonal entry first in each row.  The rows flagged in ``flags`` (the free
     surface's) take the kernel-corrected difference form L_i sum_j V_j (p_j - p_i) grad_i W_ij
-    instead (Bonet & Lok 1999), exact for a linear field on their one-sided support."""
+    instead (Bonet & Lok 1999), exact for a linear field on their one-sided support.  A wall
+    column whose ``wall_normal`` is not zero takes the normal part of the kernel gradient,
+    (n_w . V_w grad_i W_iw) n_w: the adjoint of a wall constraint on the normal velocity alone."""
     n = rows.shape[0]
     size = np.empty(n, np.int64)
     _neighbour_counts(pos, kind, local, rows, start, index, hk, False, size)
@@ -136,6 +138,13 @@ def gradient_matrix(pos, kind, volume, local, flags, rows, start, index, hk, gra
             sy += ey
             if local[j] >= 0:
                 indices[q] = local[j]
+                if kind[j] != FLUID and not corrected:
+                    nx = wall_normal[j, 0]
+                    ny = wall_normal[j, 1]
+                    if nx != 0.0 or ny != 0.0:
+                        e = ex * nx + ey * ny
+                        ex = e * nx
+                        ey = e * ny
                 gxs[q] = ex
                 gys[q] = ey
                 q += 1

@@ -22,7 +22,6 @@ ENTRY_POINT_GROUP = "sphbench.backends"
 BUILTIN = {
     "isph-numba": "sphbench.solvers.isph_numba.backend:ISPHNumba",
     "wcsph-numba": "sphbench.solvers.wcsph_numba.backend:WCSPHNumba",
-    "isph-ppe": "sphbench.solvers.isph_ppe.backend:ISPHPPE",
 }
 
 #: Built-in adapters of external solvers that need an environment of their own: name ->
@@ -34,6 +33,15 @@ OPTIONAL = {
                     "sphbench.solvers.pysph_adapter.backend:pysph_python"),
     "pysph-sisph": ("sphbench.solvers.pysph_adapter.backend:PySPHSISPH",
                     "sphbench.solvers.pysph_adapter.backend:pysph_python"),
+}
+
+
+#: Built-in backends kept out of the default matrix until they pass their validation: name ->
+#: (the class, why).  ``sphbench backends`` lists them, ``--backend NAME`` / ``--backends NAME``
+#: runs them, the conformance kit checks them.
+EXPERIMENTAL = {
+    "isph-ppe": ("sphbench.solvers.isph_ppe.backend:ISPHPPE",
+                 "projection ISPH (issue 17): runs the cases, misses its accuracy targets (docs/projection_backend.md)"),
 }
 
 
@@ -61,10 +69,17 @@ def available() -> dict[str, str]:
     return out
 
 
+def experimental() -> dict[str, str]:
+    """name -> why it is kept out of the default matrix."""
+    return {name: why for name, (_, why) in EXPERIMENTAL.items()}
+
+
 def get(name: str):
     """An instance of the backend called ``name``; :class:`UnknownBackend` if none is."""
     if name in BUILTIN:
         return _instantiate(_load(BUILTIN[name]))
+    if name in EXPERIMENTAL:
+        return _instantiate(_load(EXPERIMENTAL[name][0]))
     if name in OPTIONAL:
         return _instantiate(_load(OPTIONAL[name][0]))   # without its environment: a BackendError saying so
     for ep in entry_points(group=ENTRY_POINT_GROUP):
@@ -78,4 +93,5 @@ def get(name: str):
                     raise UnknownBackend(f"backend '{name}' ({ep.value}) has no attribute '{attr}' "
                                          "required by sphbench.solvers.interface")
             return backend
-    raise UnknownBackend(f"no backend named '{name}' is installed; available: {', '.join(sorted(available()))}")
+    raise UnknownBackend(f"no backend named '{name}' is installed; available: "
+                         f"{', '.join(sorted(available()) + sorted(EXPERIMENTAL))}")

@@ -18,7 +18,7 @@ from sphbench.solvers.interface import FLUID
 from sphbench.solvers.wcsph_numba.backend import WCSPHNumba
 
 
-@parametrize_conformance(sorted(registry.BUILTIN))
+@parametrize_conformance(sorted(registry.BUILTIN) + sorted(registry.EXPERIMENTAL))
 def test_builtin_backend_conforms(backend, check):
     check(backend)
 

@@ -39,7 +39,7 @@ def test_a_resting_column_is_held_by_its_first_projection():
     assert np.sqrt(np.mean(speed ** 2)) < 0.05 * dtg
     y = r.pos[fluid, 1]
     deep = y < H - 2 * r.hk
-    exact = 1000.0 * 9.81 * (H - y[deep])
+    exact = r.rho0[fluid][deep] * 9.81 * (H - y[deep])
     assert np.sqrt(np.mean((r.p[fluid][deep] - exact) ** 2)) / np.sqrt(np.mean(exact ** 2)) < 0.01
 
 
@@ -63,23 +63,23 @@ def test_the_projection_never_adds_kinetic_energy(stabilisation):
 
 
 def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
-    """With e = 0 the projection is exact: G' M v^(n+1) = 0 on every unknown (the fluid off the
-    surface and the wet walls), the discrete statement of D v^(n+1) = 0."""
-    scene = _scene(10, options={"pressure_stabilisation": 0.0, "solver_tolerance": 1e-12,
-                                "max_solver_iterations": 20000})
+    """With e -> 0 the projection is exact: G' M v^(n+1) = 0 on every unknown (the fluid off the
+    surface and the wet walls), the discrete statement of D v^(n+1) = 0 (e = 1e-9 and LU: the
+    composite matrix alone has near-null checkerboard modes that CG resolves to 1e-3 only)."""
+    scene = _scene(10, options={"pressure_stabilisation": 1e-9, "linear_solver": "direct"})
     r = _Run(scene, ISPHPPE().resolved_options(scene))
     fluid, walls = r.nl.fluid, r.nl.walls
     vstar = r.vel[fluid] + r.dt * np.array([0.0, -9.81])
     wet = np.ones(walls.shape[0], dtype=bool)
-    kmat, b, asm = r._assemble(vstar, 1.0, wet)
-    x, _, ok = r.solver.solve(kmat, b, np.zeros(b.shape[0]), True)
+    kmat, b, symmetric, asm = r._assemble(vstar, 1.0, wet)
+    assert symmetric
+    x, _, ok = r.solver.solve(kmat, b, np.zeros(b.shape[0]), symmetric)
     assert ok
-    pc = asm.p_known.copy()
-    pc[asm.unknown] = x
-    vnew = vstar - r.dt * asm.gradient(pc) / 1000.0
+    vnew = vstar - r.dt * asm.gradient(asm.columns(x)) / r.rho0[fluid][:, None]
     vol = r.volume[fluid]
-    residual = asm.g2.T @ np.concatenate((vol * vnew[:, 0], vol * vnew[:, 1]))
-    scale = asm.g2.T @ np.concatenate((vol * vstar[:, 0], vol * vstar[:, 1]))
+    gt = (asm.g2 @ asm.t).T          # G on the system's columns, transposed: -V D
+    residual = gt @ np.concatenate((vol * vnew[:, 0], vol * vnew[:, 1]))
+    scale = gt @ np.concatenate((vol * vstar[:, 0], vol * vstar[:, 1]))
     assert np.abs(residual[asm.unknown]).max() < 1e-6 * np.abs(scale).max()
 
 
@@ -101,3 +101,15 @@ def test_a_column_without_free_surface_keeps_a_reference_pressure():
     out = ISPHPPE().run(scene)
     fluid = scene.kind == FLUID
     assert np.all(np.isfinite(out.frames["p"][-1][fluid]))
+
+
+def test_the_experimental_backend_is_listed_but_not_in_the_default_matrix():
+    from sphbench.matrix import expand
+    from sphbench.solvers import registry
+
+    assert registry.get("isph-ppe").name == "isph-ppe"
+    assert "isph-ppe" in registry.experimental()
+    points, _ = expand(["dam_break"], None, "default")
+    assert "isph-ppe" not in {p.backend for p in points}
+    asked, _ = expand(["dam_break"], ["isph-ppe"], "default")
+    assert {p.backend for p in asked} == {"isph-ppe"}

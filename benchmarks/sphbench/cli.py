@@ -100,6 +100,8 @@ def cmd_backends(args) -> int:
     from sphbench.solvers import registry
 
     listed = registry.available()
+    for name, why in registry.experimental().items():
+        listed.setdefault(name, f"built-in, experimental: not in the default matrix; {why}")
     for name in registry.OPTIONAL:          # an adapter without its environment: say how to build it
         if name not in listed:
             try:

@@ -71,6 +71,9 @@ _CRITERIA = {STATUS_NONFINITE: "non-finite", STATUS_LEFT_DOMAIN: "left-domain"}
 #: passes of a step's pressure solve at most, until the walls' wet/dry split is that of its pressure
 WET_PASSES = 3
 
+#: a wall of the first layer carries a pressure unknown while a fluid particle is this close [spacings]
+WALL_REACH = 1.5
+
 #: a dry wall wets when the projected flow would compress it by more than this fraction a step
 DRY_TOLERANCE = 1e-6
 
@@ -96,12 +99,20 @@ class ISPHPPE(Backend):
         "wall_pressure": ("solved", "the walls' pressure: 'solved' (wall particles near the fluid carry an unknown "
                           "and a divergence constraint, dry where their pressure would be negative; Shao & Lo "
                           "2003) or 'extrapolated' (Adami et al. 2012's p_w from the fluid's, dry where negative)"),
-        "wall_constraint": ("normal", "'solved' walls: what a wet wall constrains, 'normal' (the fluid's velocity "
+        "wall_constraint": ("full", "'solved' walls: what a wet wall constrains, 'normal' (the fluid's velocity "
                             "normal to the wall face, so that fluid may slide over it; the wall's pressure pushes "
                             "along the normal) or 'full' (the SPH divergence at the wall particle)"),
         "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
                               "outermost_layer) with only 'fluid' covering a particle, so that a front's tip on a "
                               "floor is free surface, or with 'walls-cover' too (the surface tension's layer)"),
+        "projection_positions": ("predicted", "where the projection is made: 'predicted' (r* = r^n + dt v*, the "
+                                 "move r^n + dt (v^n + v^(n+1))/2; Shao & Lo 2003) or 'current' (r^n, the move "
+                                 "dt v^(n+1); Cummins & Rudman 1999)"),
+        "kernel_scale": (1.3, "the kernel scale h_k in spacings (support radius 2 h_k); 0 takes the case's "
+                         "(h_factor, kernel_support: h_k = 2 d for the seed's h = 2d, support 2h)"),
+        "surface_gradient": ("symmetric", "the surface rows' gradient: 'corrected' (the kernel-corrected difference "
+                             "form, exact for a linear field on a one-sided support) or 'symmetric' (the interior's, so "
+                             "that G stays minus the adjoint of D there too)"),
         "pressure_source": ("divergence-free", "'divergence-free' (rho0/dt div v*, Cummins & Rudman 1999) or "
                             "'combined' (plus density_relaxation x the density-invariant source (rho - rho0)/dt^2 "
                             "of Shao & Lo 2003, where the surface does not truncate the kernel)"),
@@ -123,7 +134,7 @@ class ISPHPPE(Backend):
                                      f"allowed: {', '.join(sorted(self.options))}")
         opts = {k: v[0] for k, v in self.options.items()}
         opts.update(given)
-        for key, allowed in (("laplacian", LAPLACIANS), ("surface_detection", ("fluid", "walls-cover")), ("wall_constraint", ("normal", "full")), ("wall_pressure", ("solved", "extrapolated")), ("surface_pressure", ("hydrostatic", "zero")), ("pressure_source", SOURCES),
+        for key, allowed in (("laplacian", LAPLACIANS), ("surface_gradient", ("corrected", "symmetric")), ("projection_positions", ("predicted", "current")), ("surface_detection", ("fluid", "walls-cover")), ("wall_constraint", ("normal", "full")), ("wall_pressure", ("solved", "extrapolated")), ("surface_pressure", ("hydrostatic", "zero")), ("pressure_source", SOURCES),
                              ("kernel_gradient", tuple(GRADIENTS)), ("linear_solver", SOLVERS)):
             if opts[key] not in allowed:
                 raise BackendOptionError(f"backend option {key} must be one of {', '.join(allowed)}; "
@@ -131,7 +142,7 @@ class ISPHPPE(Backend):
         if opts["linear_solver"] == "amg" and not amg_available():
             raise BackendOptionError("backend option linear_solver = 'amg' needs pyamg, which is not installed "
                                      "(pip install pyamg); or use 'cg' or 'direct'")
-        for key, lo, strict in (("density_relaxation", 0.0, True), ("pressure_stabilisation", 0.0, False), ("particle_shifting", 0.0, False),
+        for key, lo, strict in (("density_relaxation", 0.0, True), ("kernel_scale", 0.0, False), ("pressure_stabilisation", 0.0, False), ("particle_shifting", 0.0, False),
                                 ("solver_tolerance", 0.0, True), ("neighbour_skin", 0.0, True)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
@@ -163,55 +174,81 @@ class ISPHPPE(Backend):
 
 
 class _Assembled(NamedTuple):
-    """A step's system: its unknowns among the pressure columns (the fluid rows, then the
-    neighbour list's wall rows) and what the projection needs of it."""
+    """A step's system.  Its columns are the pressures it solves or knows: the fluid rows, then
+    (solved walls) the wall rows of the first layer; every fluid and wall pressure of the
+    neighbour list is ``T p_cols + offset`` (the deeper walls dummies of the first layer, or all
+    walls extrapolated from the fluid)."""
     unknown: np.ndarray          # the columns whose pressure is solved for
-    p_known: np.ndarray          # (n_f + n_w,) the known pressures [Pa]: surface rows' Dirichlet values, 0 else
-    g2: sp.csr_matrix            # G's x rows then y rows over all columns (2 n_f x (n_f + n_w))
-    g2d: sp.csr_matrix           # the constraints' G'' (D = -V^-1 G'' M), G itself but with wall_constraint "normal"
+    p_known: np.ndarray          # (columns,) the known pressures [Pa]: surface rows' Dirichlet values, 0 else
+    g2: sp.csr_matrix            # G's x rows then y rows over the list's fluid and walls (2 n_f x (n_f + n_w))
+    g2d: sp.csr_matrix           # the constraints' G'' (D = -V^-1 G'' M): G, or with wall_constraint "normal"
+    t: sp.csr_matrix             # (n_f + n_w) x columns
+    offset: np.ndarray           # (n_f + n_w,) [Pa]
     wet: np.ndarray              # (n_w,) the walls taken as wet in this system
     nf: int
-    substitute: tuple | None     # extrapolated walls: (T, offset, E, c), all pressures = T p_f + offset
+    extrapolation: tuple | None  # extrapolated walls: (E, c), p_w = E p_f + c before the dry walls' removal
+    first: np.ndarray | None     # solved walls: the wall rows (of the list's) that are columns
 
     def columns(self, x):
-        """Every column's pressure [Pa] from the solution ``x`` on the unknowns."""
-        if self.substitute is None:
-            pc = self.p_known.copy()
-            pc[self.unknown] = x
-            return pc
-        pf = self.p_known[: self.nf].copy()
-        pf[self.unknown] = x
-        t, offset = self.substitute[:2]
-        return t @ pf + offset
+        """Every fluid and wall pressure of the list [Pa] from the solution ``x`` on the unknowns."""
+        pc = self.p_known.copy()
+        pc[self.unknown] = x
+        return self.t @ pc + self.offset
 
     def guess(self, p, fluid, walls):
         """The last step's pressure on the unknowns: the solve's starting point."""
-        return (np.concatenate((p[fluid], p[walls])) if self.substitute is None else p[fluid])[self.unknown]
+        cols = fluid if self.first is None else np.concatenate((fluid, walls[self.first]))
+        return p[cols][self.unknown]
 
-    def gradient(self, pc):
-        """(n_f, 2) G p [Pa m-1] of the column pressures ``pc``."""
-        return (self.g2 @ pc).reshape(2, -1).T
+    def gradient(self, pall):
+        """(n_f, 2) G p [Pa m-1] of the list's pressures ``pall``."""
+        return (self.g2 @ pall).reshape(2, -1).T
 
-    def wet_split(self, pc, vnew, vol_f, vol_w, dt):
-        """The next wet/dry split of the walls: a wet wall stays wet while its pressure is >= 0; a
-        dry wall wets when the projected flow compresses it (its divergence below
-        -DRY_TOLERANCE / dt)."""
+    def wet_split(self, pall, vnew, vol_f, vol_w, dt, partner):
+        """The next wet/dry split of the walls.  Extrapolated walls: wet where the extrapolation is
+        >= 0.  Solved walls (an active set on the first layer, the deeper walls following their
+        partner): a wet wall stays wet while its pressure is >= 0, a dry wall wets when the
+        projected flow compresses it (its divergence below -DRY_TOLERANCE / dt)."""
         nf = self.nf
+        if self.extrapolation is not None:
+            ext, c = self.extrapolation
+            return (ext @ pall[:nf] + c) >= 0.0
         mv = np.concatenate((vol_f * vnew[:, 0], vol_f * vnew[:, 1]))
         div = -(self.g2d.T @ mv)[nf:] / vol_w               # D u at the walls [s-1]
-        if self.substitute is not None:      # extrapolated walls: dry where the extrapolation is negative
-            _, _, ext, c = self.substitute
-            return (ext @ pc[:nf] + c) >= 0.0
-        return np.where(self.wet, pc[nf:] >= 0.0, div < -DRY_TOLERANCE / dt)
+        split = np.where(self.wet, pall[nf:] >= 0.0, div < -DRY_TOLERANCE / dt)
+        deep = partner >= 0
+        split[deep] = split[partner[deep]]
+        return split
 
 
-def _face_normals(pos, kind, faces, d) -> np.ndarray:
-    """(n, 2) each wall particle's unit normal, into the fluid: that of its nearest wall face
-    (the normals of the faces within d / 4 of the nearest one averaged, at a corner)."""
-    out = np.zeros((pos.shape[0], 2))
+def _dummy_partners(pos, kind, faces, d) -> np.ndarray:
+    """(n,) for each wall particle deeper than d below its nearest face, the index of the nearest
+    wall particle of the first layer (within d of a face); -1 for the first layer, fluid, and
+    every wall of a scene without faces (all of its walls are then a first layer)."""
+    out = np.full(pos.shape[0], -1, dtype=np.int64)
+    normal, depth = _face_normals(pos, kind, faces, d)
     walls = np.flatnonzero(kind != FLUID)
     if walls.shape[0] == 0 or not faces:
         return out
+    first = walls[depth[walls] < d]
+    deep = walls[depth[walls] >= d]
+    if first.shape[0] and deep.shape[0]:
+        from scipy.spatial import cKDTree
+
+        _, nearest = cKDTree(pos[first]).query(pos[deep])
+        out[deep] = first[nearest]
+    return out
+
+
+def _face_normals(pos, kind, faces, d) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 2) each wall particle's unit normal, into the fluid: that of its nearest wall face
+    (the normals of the faces within d / 4 of the nearest one averaged, at a corner); and (n,)
+    its distance to that face [m] (inf for fluid and without faces)."""
+    out = np.zeros((pos.shape[0], 2))
+    depth = np.full(pos.shape[0], np.inf)
+    walls = np.flatnonzero(kind != FLUID)
+    if walls.shape[0] == 0 or not faces:
+        return out, depth
     p = pos[walls]
     dist = np.empty((walls.shape[0], len(faces)))
     for k, f in enumerate(faces):
@@ -223,7 +260,8 @@ def _face_normals(pos, kind, faces, d) -> np.ndarray:
     n = near.astype(float) @ np.array([f.normal for f in faces], dtype=float)
     length = np.hypot(n[:, 0], n[:, 1])
     out[walls] = np.where(length[:, None] > 0, n / np.where(length > 0, length, 1.0)[:, None], 0.0)
-    return out
+    depth[walls] = dist.min(axis=1)
+    return out, depth
 
 
 def _columns(a: sp.csr_matrix, column: np.ndarray, m: int) -> sp.csr_matrix:
@@ -245,7 +283,8 @@ class _Run:
         num = scene.numerics
         d = scene.spacing
         self.d = d
-        self.hk = hk = scene.hk
+        # the kernel scale: the case's (h_k = h, support 2 h_k), or the option's multiple of d
+        self.hk = hk = scene.hk if opts["kernel_scale"] == 0 else float(opts["kernel_scale"]) * d
         self.dt = float(num["dt"])
         self.skin = float(opts["neighbour_skin"]) * d
         self.threshold = float(num.get("surface_threshold", 0.15)) * d
@@ -298,10 +337,18 @@ class _Run:
         self.wall_normal = np.zeros((n, 2))
         self.zero_normal = self.wall_normal.copy()
         self.walls_cover = opts["surface_detection"] == "walls-cover"
+        self.corrected_surface = opts["surface_gradient"] == "corrected"
+        self.no_flags = np.zeros(n, dtype=np.int8)
+        self.predicted_positions = opts["projection_positions"] == "predicted"
         self.normal_walls = opts["wall_constraint"] == "normal" and bool(scene.walls) \
             and opts["wall_pressure"] == "solved"
         if self.normal_walls:
-            self.wall_normal[:] = _face_normals(self.pos, self.kind, scene.walls, d)
+            self.wall_normal[:] = _face_normals(self.pos, self.kind, scene.walls, d)[0]
+        # solved walls: the first layer (within d of a face) carries the pressure unknowns, each
+        # deeper wall particle is the dummy of its nearest first-layer particle
+        self.partner_of = _dummy_partners(self.pos, self.kind, scene.walls, d)
+        fluid_mats = sorted({int(m) for m, k in zip(mat, self.kind) if k == FLUID})
+        self.wall_density = float(scene.materials[fluid_mats[0]].density) if fluid_mats else 1000.0
         self.clock = PhaseClock()
 
     # ------------------------------------------------------------------ the step
@@ -339,6 +386,21 @@ class _Run:
             if self.tension:
                 acc[fluid] += self.cap.acc[fluid]
             vstar = vel[fluid] + dt * acc[fluid]
+            start = pos[fluid].copy()
+            v_old = vel[fluid].copy()
+            if self.predicted_positions:
+                # Shao & Lo (2003), Xu et al. (2009): the projection at r* = r^n + dt v*, where the
+                # step takes the particles; r^(n+1) = r^n + dt (v^n + v^(n+1)) / 2 below
+                pos[fluid] = start + dt * vstar
+                status, again, self.nl = refresh(self.nl, pos, kind, self.skin, self.bounds)
+                if status != STATUS_OK:
+                    return status, rebuilt, 0, True, 0.0, 0.0, 0.0, 0.0
+                rebuilt = max(rebuilt, again)
+                nl = self.nl
+                if self.surface_on:
+                    outermost_layer(pos, kind, fluid, nl.start, nl.index, hk, self.threshold, self.walls_cover,
+                                    self.flags, self.normal)
+                ops.flag_isolated(pos, fluid, nl.start, nl.index, hk, self.flags)
         # the walls' wet/dry split (an active set): a wall carries a pressure unknown and its
         # divergence constraint while it is wet; a wet wall whose pressure comes out negative (it
         # would pull the fluid) dries, a dry wall that the projected flow would compress wets, and
@@ -358,7 +420,8 @@ class _Run:
             pc = assembled.columns(x)
             grad = assembled.gradient(pc)
             vnew = vstar - dt * grad / self.rho0[fluid][:, None]
-            split = assembled.wet_split(pc, vnew, self.volume[fluid], self.volume[walls], dt)
+            split = assembled.wet_split(pc, vnew, self.volume[fluid], self.volume[walls], dt,
+                                        self._partner_rows(walls))
             if np.array_equal(split, wet):
                 break
             wet = split
@@ -369,7 +432,10 @@ class _Run:
             self.p[fluid] = pc[:nf]
             self.p[walls] = pc[nf:]
             vel[fluid] = vnew
-            pos[fluid] += dt * vnew
+            if self.predicted_positions:
+                pos[fluid] = start + 0.5 * dt * (v_old + vnew)
+            else:
+                pos[fluid] = start + dt * vnew
             s2 = np.sum(vnew * vnew, axis=1)
             finite = bool(np.all(np.isfinite(s2)) and np.all(np.isfinite(pos[fluid])))
             ke = float(0.5 * np.sum(self.mass[fluid] * s2))
@@ -389,11 +455,11 @@ class _Run:
 
     def _assemble(self, vstar, gf, wet):
         """The step's system K p = b (``projection_operators``' notes) on its unknowns: the fluid
-        rows off the surface, and (``wall_pressure = "solved"``) the wet walls that have fluid
-        within their support; with ``"extrapolated"`` the walls' pressures are p_w = E p_f + c
-        (Adami et al. 2012) of the fluid's, substituted into G and L.  The sparse products: G
-        restricted to the unknowns, G' W G, and the Morris stabilisation (with the substitution
-        of extrapolated walls, two more)."""
+        rows off the surface, and (``wall_pressure = "solved"``) the wet walls of the first layer
+        that have fluid within their support, the deeper walls their dummies (p = p_partner +
+        rho0 g . (r - r_partner)); with ``"extrapolated"`` every wall's pressure is
+        p_w = E p_f + c (Adami et al. 2012) of the fluid's.  Either way G and L act on
+        T p_cols + offset.  Sparse products: G T (twice with the normal constraint), G'' W G, L T."""
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
         fluid, walls = nl.fluid, nl.walls
         nf, nw = fluid.shape[0], walls.shape[0]
@@ -407,35 +473,55 @@ class _Run:
         # the constraints D = -V^-1 G'' M: with wall_constraint = "normal" the walls' rows see the
         # normal velocity only (G'' != G at the walls' columns, and K is not symmetric)
         g2d = self._gradient(local, self.wall_normal) if self.normal_walls else g2
-        # the known pressures: the surface rows' Dirichlet values (dry walls and the rest: 0)
-        p_known = np.zeros(nf + nw)
-        if self.hydrostatic_surface:
-            p_known[:nf][surf] = self._surface_values(fluid, gf)
-        substitute = None
+        gx, gy = gf * self.g[0], gf * self.g[1]
+        extrapolation = None
+        first = None
         if self.extrapolated_walls:
-            ei, ej, ew, c = ops.wall_extrapolation(pos, kind, self.rho0, local, walls, nl.start, nl.index, hk,
-                                                   gf * self.g[0], gf * self.g[1])
+            ei, ej, ew, c = ops.wall_extrapolation(pos, kind, self.rho0, local, walls, nl.start, nl.index, hk, gx, gy)
             kept = np.where(wet, np.diff(ei), 0)
             keep = np.repeat(wet, np.diff(ei))
             t = sp.csr_matrix((np.concatenate((np.ones(nf), ew[keep])), np.concatenate((np.arange(nf), ej[keep])),
                                np.concatenate((np.arange(nf + 1), nf + np.cumsum(kept)))), shape=(nf + nw, nf))
             offset = np.concatenate((np.zeros(nf), np.where(wet, c, 0.0)))
-            substitute = (t, offset, sp.csr_matrix((ew, ej, ei), shape=(nw, nf)), c)
-            known_all = t @ p_known[:nf] + offset          # every column's known part
-            g2c = (g2 @ t).tocsr()                          # G on the fluid pressures
-            g2dc = g2c
-            unknown = np.flatnonzero(~surf)
+            extrapolation = (sp.csr_matrix((ew, ej, ei), shape=(nw, nf)), c)
+            ncol = nf
+            candidate = ~surf
         else:
-            known_all = p_known
-            g2c = g2
-            g2dc = g2d
-            seen = np.bincount(g2.indices, minlength=nf + nw) > 0    # a column some fluid row's gradient reads
-            unknown = np.flatnonzero(np.concatenate((~surf, wet & seen[nf:])))
+            # the first layer's walls are columns; a deeper wall is its partner's dummy
+            partner = self.partner_of[walls]                 # particle index of the partner, -1 if first layer
+            first = np.flatnonzero(partner < 0)
+            ncol = nf + first.shape[0]
+            col_of = np.full(self.n, -1, dtype=np.int64)
+            col_of[fluid] = np.arange(nf)
+            col_of[walls[first]] = nf + np.arange(first.shape[0])
+            deep = np.flatnonzero(partner >= 0)
+            pc_deep = col_of[partner[deep]]
+            ok = (pc_deep >= 0) & wet[deep]
+            rows = np.concatenate((np.arange(nf), nf + first, nf + deep[ok]))
+            cols = np.concatenate((np.arange(nf), nf + np.arange(first.shape[0]), pc_deep[ok]))
+            t = sp.csr_matrix((np.ones(rows.shape[0]), (rows, cols)), shape=(nf + nw, ncol))
+            offset = np.zeros(nf + nw)
+            rel = pos[walls[deep[ok]]] - pos[partner[deep[ok]]]
+            offset[nf + deep[ok]] = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
+            # a first-layer wall is an unknown while some fluid particle touches it (within
+            # WALL_REACH spacings): a wall that only the edge of a kernel reaches would hold its
+            # few far neighbours with a huge pressure
+            near = np.empty(first.shape[0])
+            ops.nearest_fluid(pos, kind, walls[first], nl.start, nl.index, near)
+            candidate = np.concatenate((~surf, wet[first] & (near < WALL_REACH * self.d)))
+        unknown = np.flatnonzero(candidate)
         m = unknown.shape[0]
-        column = np.full(g2c.shape[1], -1, dtype=np.int64)
+        column = np.full(ncol, -1, dtype=np.int64)
         column[unknown] = np.arange(m)
+        g2c = (g2 @ t).tocsr()
+        g2dc = g2c if g2d is g2 else (g2d @ t).tocsr()
         g2u = _columns(g2c, column, m)
         g2du = g2u if g2dc is g2c else _columns(g2dc, column, m)
+        # the known pressures: the surface rows' Dirichlet values (dry walls and the rest: 0)
+        p_known = np.zeros(ncol)
+        if self.hydrostatic_surface:
+            p_known[:nf][surf] = self._surface_values(fluid, gf)
+        known_all = t @ p_known + offset
         source = np.zeros(m)
         if self.relax > 0.0:
             summation_density(pos, self.mass, fluid, nl.start, nl.index, hk, self.rho)
@@ -449,27 +535,36 @@ class _Run:
         kmat = None
         weight = self.stabilisation
         if weight > 0.0:
-            rows = np.concatenate((fluid, walls))[unknown] if substitute is None else fluid[unknown]
-            li, lj, lw = ops.morris_matrix(pos, kind, self.volume, self.rho0, local, rows, nl.start, nl.index, hk)
+            particles = fluid if first is None else np.concatenate((fluid, walls[first]))
+            li, lj, lw = ops.morris_matrix(pos, kind, self.volume, self.rho0, local, particles[unknown], nl.start,
+                                           nl.index, hk)
             lap = sp.csr_matrix((lw, lj, li), shape=(m, nf + nw))
             b -= weight * (lap @ known_all)
-            if substitute is not None:
-                lap = lap @ substitute[0]
-            kmat = weight * _columns(lap, column, m)
+            kmat = weight * _columns((lap @ t).tocsr(), column, m)
         if self.composite:
             w2 = np.concatenate((vol / rho0, vol / rho0))
             kc = (g2du.T.tocsr() @ sp.csr_matrix((g2u.data * np.repeat(w2, np.diff(g2u.indptr)), g2u.indices,
                                                   g2u.indptr), shape=g2u.shape))
             kmat = kc if kmat is None else kc + kmat
         symmetric = g2dc is g2c
-        return kmat.tocsr(), b, symmetric, _Assembled(unknown, p_known, g2, g2d, wet, nf, substitute)
+        return kmat.tocsr(), b, symmetric, _Assembled(unknown, p_known, g2, g2d, t, offset, wet, nf, extrapolation,
+                                                      first)
+
+    def _partner_rows(self, walls):
+        """For each wall row of the list, the row (in ``walls``) of its first-layer partner; -1 for
+        the first layer itself and for a partner not in the list."""
+        row = np.full(self.n, -1, dtype=np.int64)
+        row[walls] = np.arange(walls.shape[0])
+        partner = self.partner_of[walls]
+        return np.where(partner >= 0, row[np.maximum(partner, 0)], -1)
 
     def _gradient(self, local, normal):
         """G over the fluid and wall columns (``projection_operators.gradient_matrix``), its x rows
         then its y rows."""
         nl = self.nl
         nf = nl.fluid.shape[0]
-        gi, gj, gxs, gys = ops.gradient_matrix(self.pos, self.kind, self.volume, local, self.flags, normal, nl.fluid,
+        gi, gj, gxs, gys = ops.gradient_matrix(self.pos, self.kind, self.volume, local,
+                                               self.flags if self.corrected_surface else self.no_flags, normal, nl.fluid,
                                                nl.start, nl.index, self.hk, self.grad_mode)
         nnz = gi[-1]
         return sp.csr_matrix((np.concatenate((gxs, gys)), np.concatenate((gj, gj)), np.concatenate((gi, nnz + gi[1:]))),

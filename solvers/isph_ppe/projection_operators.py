@@ -306,3 +306,19 @@ def flag_isolated(pos, rows, start, index, hk, flags):
                 break
         if alone:
             flags[i] = 1
+
+
+@njit(cache=True, parallel=True)
+def nearest_fluid(pos, kind, rows, start, index, out):
+    """The distance [m] from each row to its nearest fluid neighbour in the list (inf if none)."""
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        best = np.inf
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if kind[j] != FLUID or j == i:
+                continue
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            best = min(best, dx * dx + dy * dy)
+        out[a] = math.sqrt(best)

@@ -89,6 +89,11 @@ STEP_DIAGNOSTICS = {
 }
 
 
+#: The step diagnostics that are wall-clock times, not results: they differ from run to run
+#: (the conformance kit's determinism check leaves them out).
+TIMING_DIAGNOSTICS = frozenset({"pressure_solve_time"})
+
+
 @dataclass(frozen=True)
 class Material:
     """A material's properties (SI).  ``None`` where a property is not known."""

@@ -93,5 +93,5 @@ def get(name: str):
                     raise UnknownBackend(f"backend '{name}' ({ep.value}) has no attribute '{attr}' "
                                          "required by sphbench.solvers.interface")
             return backend
-    raise UnknownBackend(f"no backend named '{name}' is installed; available: "
-                         f"{', '.join(sorted(available()) + sorted(EXPERIMENTAL))}")
+    raise UnknownBackend(f"no backend named '{name}' is installed; available: {', '.join(sorted(available()))}"
+                         f"; experimental: {', '.join(sorted(EXPERIMENTAL))}")

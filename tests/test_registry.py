@@ -125,7 +125,8 @@ def test_unknown_backend_lists_the_available_ones(dummy):
     with pytest.raises(registry.UnknownBackend) as exc:
         registry.get("nonesuch")
     assert str(exc.value) == ("no backend named 'nonesuch' is installed; available: "
-                              + ", ".join(sorted(registry.available())))
+                              + ", ".join(sorted(registry.available()))
+                              + "; experimental: " + ", ".join(sorted(registry.EXPERIMENTAL)))
     assert "dummy" in str(exc.value) and "isph-numba" in str(exc.value)
 
 

@@ -46,6 +46,7 @@ import scipy.sparse as sp
 
 from ..common.density import summation_density
 from ..common.gravity import gravity_factor
+from ..common.kernels import lattice_kernel_sum
 from ..common.neighbours import build_list, cell_order, refresh
 from ..common.particle_shifting import shift_particles
 from ..common.phase_clock import PhaseClock
@@ -305,7 +306,13 @@ class _Run:
         self.vel = np.ascontiguousarray(scene.velocity[order], dtype=np.float64)
         self.vel[self.kind != FLUID] = 0.0
         self.mass = np.ascontiguousarray(scene.mass[order], dtype=np.float64)
-        self.volume = self.mass / self.rho0
+        # the volumes V = m / rho0 rescaled to this backend's kernel: the scene's masses put a
+        # lattice at rho0 with the case's kernel (m = rho0 d^2 / its lattice sum), so that
+        # sum_j V_j W_ij = 1 on an undisturbed lattice with h_k here too; ``kernel_mass`` = rho0 V
+        # is what the summation density (frames, the density source) sums
+        rescale = lattice_kernel_sum(d, scene.hk) / lattice_kernel_sum(d, hk)
+        self.volume = self.mass / self.rho0 * rescale
+        self.kernel_mass = self.rho0 * self.volume
         self.g = scene.gravity if "gravity" in scene.physics else (0.0, 0.0)
         self.bounds = np.array(scene.bounds, dtype=np.float64)
         self.surface_on = "free_surface" in scene.physics
@@ -445,7 +452,7 @@ class _Run:
                                  & (pos[fluid, 1] >= b_[2]) & (pos[fluid, 1] <= b_[3])))
             shift = 0.0
             if self.shifting > 0.0 and finite:
-                shift = shift_particles(pos, vel, self.mass, self.rho0, self.flags, fluid, nl.start, nl.index, hk,
+                shift = shift_particles(pos, vel, self.kernel_mass, self.rho0, self.flags, fluid, nl.start, nl.index, hk,
                                         self.shifting, dt, self.shift_work)
         if not finite:
             return STATUS_NONFINITE, rebuilt, its, ok, solve_s, ke, vmax, shift
@@ -524,7 +531,7 @@ class _Run:
         known_all = t @ p_known + offset
         source = np.zeros(m)
         if self.relax > 0.0:
-            summation_density(pos, self.mass, fluid, nl.start, nl.index, hk, self.rho)
+            summation_density(pos, self.kernel_mass, fluid, nl.start, nl.index, hk, self.rho)
             full = np.empty(nf, dtype=np.int8)
             ops.complete_support(pos, kind, self.flags, fluid, nl.start, nl.index, hk, full)
             s_f = np.where(full == 1, self.relax * (self.rho[fluid] / rho0 - 1.0) / dt, 0.0)
@@ -581,9 +588,13 @@ class _Run:
     # ------------------------------------------------------------------ frames
     def frame_fields(self, t):
         nl = self.nl
-        gf = gravity_factor(t, self.ramp)
         self.p_frame[:] = self.p
-        summation_density(self.pos, self.mass, nl.fluid, nl.start, nl.index, self.hk, self.rho)
+        # the frames' rho is the density the solver uses: rho0 with the divergence-free source (it
+        # computes none), the summation density with the density-invariant one
+        if self.relax > 0.0:
+            summation_density(self.pos, self.kernel_mass, nl.fluid, nl.start, nl.index, self.hk, self.rho)
+        else:
+            self.rho[:] = self.rho0
         if self.surface_on:
             outermost_layer(self.pos, self.kind, nl.fluid, nl.start, nl.index, self.hk, self.threshold,
                             self.walls_cover, self.flags, self.normal)

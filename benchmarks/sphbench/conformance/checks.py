@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from sphbench.solvers.interface import (FLUID, FRAME_VARIABLES, PHYSICS_MODULES, REQUIRED_FRAME_VARIABLES,
-                         STEP_DIAGNOSTICS, BackendOptionError, RunOutput, SimulationBlowUp,
+                         STEP_DIAGNOSTICS, TIMING_DIAGNOSTICS, BackendOptionError, RunOutput, SimulationBlowUp,
                          UnsupportedPhysics, check_supported)
 from ..dataset import to_dataset
 from . import scenes
@@ -311,7 +311,8 @@ def mirror_symmetry(backend) -> str:
 
 def determinism(backend) -> str:
     """The same scene run twice gives bitwise the same frames and diagnostics (on one
-    machine, one process)."""
+    machine, one process), except the diagnostics that are wall-clock times
+    (``interface.TIMING_DIAGNOSTICS``)."""
     name = "determinism"
     a = _run(name, backend, scenes.collapse(_scene_modules(backend)))
     b = _run(name, backend, scenes.collapse(_scene_modules(backend)))
@@ -319,6 +320,8 @@ def determinism(backend) -> str:
         if v not in b.frames or not np.array_equal(np.asarray(a.frames[v]), np.asarray(b.frames[v]), equal_nan=True):
             _fail(name, f"frame variable '{v}' differs between two runs of the same scene")
     for v in a.diagnostics:
+        if v in TIMING_DIAGNOSTICS:
+            continue
         if v not in b.diagnostics or not np.array_equal(np.asarray(a.diagnostics[v]), np.asarray(b.diagnostics[v]),
                                                         equal_nan=True):
             _fail(name, f"diagnostic '{v}' differs between two runs of the same scene")

@@ -113,3 +113,27 @@ def test_the_experimental_backend_is_listed_but_not_in_the_default_matrix():
     assert "isph-ppe" not in {p.backend for p in points}
     asked, _ = expand(["dam_break"], ["isph-ppe"], "default")
     assert {p.backend for p in asked} == {"isph-ppe"}
+
+
+def test_deeper_wall_layers_are_dummies_of_the_first_layer():
+    """Each wall particle deeper than d below its face maps to the nearest first-layer particle,
+    straight above it in a floor (same x) and beside it in a side wall (same y); the first
+    layer maps to none, and the normals point into the tank."""
+    from sphbench.solvers.isph_ppe.backend import _dummy_partners, _face_normals
+
+    scene = _scene(10)
+    d = scene.spacing
+    pos, kind = scene.position, scene.kind
+    partner = _dummy_partners(pos, kind, scene.walls, d)
+    normal, depth = _face_normals(pos, kind, scene.walls, d)
+    walls = np.flatnonzero(kind != FLUID)
+    first = walls[depth[walls] < d]
+    deep = walls[depth[walls] >= d]
+    assert np.all(partner[first] == -1) and np.all(partner[deep] >= 0)
+    assert np.all(depth[partner[deep]] < d)
+    floor = deep[(pos[deep, 1] < 0) & (pos[deep, 0] > 4 * d) & (pos[deep, 0] < 2 * H - 4 * d)]
+    assert np.allclose(pos[partner[floor], 0], pos[floor, 0])
+    assert np.allclose(normal[floor], [0.0, 1.0])
+    left = deep[(pos[deep, 0] < 0) & (pos[deep, 1] > 4 * d)]
+    assert np.allclose(pos[partner[left], 1], pos[left, 1])
+    assert np.allclose(normal[left], [1.0, 0.0])

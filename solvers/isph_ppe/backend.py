@@ -1,39 +1,39 @@
 """``isph-ppe``: projection incompressible SPH (a pressure Poisson equation), the method most of
-the field uses, beside the seed's density homogenisation (``isph-numba``) on the same cases.
+the field uses, beside the seed's density homogenisation (``isph-numba``) on the same cases
+(issue 17; experimental: ``docs/projection_backend.md`` has what it measures and misses).
 
 One step of length dt, positions r^n and velocities v^n (Chorin 1968; in SPH Cummins & Rudman
 1999, Shao & Lo 2003, Xu, Stansby & Laurence 2009, Lind et al. 2012):
 
-1. neighbour list (``common.neighbours``, kept across steps with a skin);
-2. free surface: the centroid-offset flags of seed eq. (10) (``common.free_surface``), the
-   same detection as ``isph-numba``;
-3. explicit terms at r^n, forward Euler: v* = v^n + dt (g + viscous + capillary)
+1. neighbour list (``common.neighbours``, kept across steps with a skin), kernel scale
+   h_k = 1.3 d by default (``kernel_scale``: about 21 neighbours; the case's h_k = 2 d lets
+   particles pair into columns, see the option notes);
+2. explicit terms at r^n, forward Euler: v* = v^n + dt (g + viscous + capillary)
    (``common.viscosity``; ``common.surface_tension``'s surface-energy force);
-4. pressure: unknown on the fluid particles that are not flagged, p = 0 on the flagged ones
-   (Dirichlet); the Poisson equation (``projection_operators``) with the source
+3. the projection at the predicted positions r* = r^n + dt v* (``projection_positions``):
+   the free surface there (``common.surface_tension.outermost_layer``, its rows Dirichlet:
+   ``surface_pressure``), then K p = b (``projection_operators``' notes; ``pressure_solver``)
+   with the source of ``pressure_source`` and K = D R^-1 G + e L (``laplacian``,
+   ``pressure_stabilisation`` e): G is minus the adjoint of D everywhere (walls and surface
+   rows included), so that with e = 0 the projection is exact (D v^(n+1) = 0 on every unknown)
+   and, L being symmetric positive semidefinite, never adds kinetic energy;
+4. v^(n+1) = v* - dt/rho0 G p, r^(n+1) = r^n + dt (v^n + v^(n+1)) / 2;
+5. particle shifting (``common.particle_shifting``) after the velocity is taken, when its
+   coefficient is not 0 (off by default).
 
-       lap p_i / rho0 = (div v*_i - s_i) / dt,   s_i = relax (rho_i - rho0) / (rho0 dt)
-
-   (``pressure_source``: the divergence-free source alone, or combined with the
-   density-invariant one, ``s_i`` on the particles whose support the free surface does not
-   truncate, rho_i by summation), with the Laplacian ``laplacian``:
-
-   * ``"composite"``: D R^-1 G, the divergence of the gradient used in step 5; the projection
-     is then exact (D v^(n+1) = s on every unknown) and orthogonal in the kinetic-energy inner
-     product, so it never adds kinetic energy;
-   * ``"morris"``: the Morris / Brookshaw SPH Laplacian with ghost wall pressures (Neumann);
-     the projection is approximate (D v^(n+1) != 0 by the difference of the two Laplacians);
-
-   solved by ``pressure_solver`` (CG, AMG-preconditioned CG, or LU);
-5. projection and move: v^(n+1) = v* - dt/rho0 G p, r^(n+1) = r^n + dt v^(n+1);
-6. particle shifting (``common.particle_shifting``, Lind et al. 2012 with Skillen et al.'s
-   D = A h_k |v| dt), after the velocity is taken, when its coefficient is not 0.
+Walls (``wall_pressure = "solved"``): the first wall layer carries pressure unknowns and the
+constraint that no fluid flows into it (the SPH divergence at the wall particle, walls at
+rest), while a fluid particle is within ``WALL_REACH`` d; deeper layers are its dummies
+(p = p_partner + rho0 g . (r - r_partner)).  The wet/dry split is an active set: a wall whose
+pressure comes out negative dries (p = 0, no constraint), a dry wall that the projected flow
+would compress wets, and the step's solve is repeated until the split holds (at most
+``WET_PASSES`` solves).
 
 No artificial viscosity, no density diffusion, no wall contact force and no position clamp:
-the walls hold the fluid through the divergence constraint alone (``wall_crossings`` in the
-metrics counts the particles that cross).  The time step is the case's ``numerics.dt`` (it
-comes from advective scales in every case; no sound speed); the run's info lists the
-advective, viscous, force and capillary limits against it.
+what holds the fluid off the walls is the projection (``wall_crossings`` in the metrics counts
+the particles that cross).  The time step is the case's ``numerics.dt`` (it comes from advective
+scales in every case; no sound speed); the run's info lists the advective, viscous, force and
+capillary limits beside it.
 """
 from __future__ import annotations
 
@@ -85,13 +85,14 @@ VISCOUS_EULER_LIMIT = 0.125
 class ISPHPPE(Backend):
     name = "isph-ppe"
     version = VERSION
-    description = ("Projection ISPH: pressure Poisson equation (composite or Morris Laplacian), Dirichlet free "
-                   "surface, walls through the divergence constraint, particle shifting; numba + scipy.sparse")
+    description = ("Projection ISPH (experimental): pressure Poisson equation with the composite Laplacian "
+                   "stabilised by Morris's, Dirichlet free surface, walls with pressure unknowns and an active set; "
+                   "numba + scipy.sparse")
     supports = frozenset({"gravity", "viscosity", "free_surface", "surface_tension"})
     options = {
         "laplacian": ("composite", "the Poisson equation's Laplacian: 'composite' (the divergence of the "
-                      "projection's own gradient: an exact projection) or 'morris' (Morris et al. 1997 / "
-                      "Brookshaw, ghost wall pressures: approximate)"),
+                      "projection's own gradient, + pressure_stabilisation x Morris's: a near-exact projection) or "
+                      "'morris' (Morris et al. 1997 / Brookshaw alone: the textbook approximate projection)"),
         "pressure_stabilisation": (0.01, "'composite' only: the weight e of the Morris Laplacian added to the "
                                    "composite one, K = D G + e L (0 = the exact projection, whose matrix has "
                                    "near-null checkerboard modes; >= 0)"),
@@ -109,8 +110,8 @@ class ISPHPPE(Backend):
         "projection_positions": ("predicted", "where the projection is made: 'predicted' (r* = r^n + dt v*, the "
                                  "move r^n + dt (v^n + v^(n+1))/2; Shao & Lo 2003) or 'current' (r^n, the move "
                                  "dt v^(n+1); Cummins & Rudman 1999)"),
-        "kernel_scale": (1.3, "the kernel scale h_k in spacings (support radius 2 h_k); 0 takes the case's "
-                         "(h_factor, kernel_support: h_k = 2 d for the seed's h = 2d, support 2h)"),
+        "kernel_scale": (1.3, "the kernel scale h_k in spacings (support radius 2 h_k; about 21 neighbours at 1.3); "
+                         "0 takes the case's (h_k = 2 d for the seed's h = 2d, support 2h: about 50)"),
         "surface_gradient": ("symmetric", "the surface rows' gradient: 'corrected' (the kernel-corrected difference "
                              "form, exact for a linear field on a one-sided support) or 'symmetric' (the interior's, so "
                              "that G stays minus the adjoint of D there too)"),

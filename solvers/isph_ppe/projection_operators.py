@@ -1,34 +1,34 @@
 """The discrete operators of ``isph-ppe``'s projection, compiled: the pressure gradient as a
-sparse matrix, the Morris Laplacian, and the density source.
+sparse matrix, the Morris Laplacian, the walls' extrapolation, and small pair sums.
 
-Notation: fluid particles are numbered 0 .. n_f - 1 in the order of the neighbour list's
-fluid rows (``local``: particle -> that number, -1 for walls); V_j = m_j / rho0_j; the kernel
+Notation: the pressure columns are the neighbour list's fluid rows 0 .. n_f - 1, then its
+wall rows (``local``: particle -> column, -1 for none); V_j the particle volumes; the kernel
 gradient grad_i W_ij = W'(r) (r_i - r_j) / r of the M4 spline (or its Thomas-Couchman form,
 ``grad_mode`` 1: monotone inside q < 2/3, which keeps nearest neighbours from pairing, see
 ``common.kernels``).
 
-Gradient (the symmetric form of Cummins & Rudman 1999, eq. 13 with V_j):
+Gradient (the symmetric form of Cummins & Rudman 1999, eq. 13 with V_j), a row per fluid
+particle, a column per fluid and wall pressure:
 
-    (G p)_i = sum_j V_j (p_i + p_j) grad_i W_ij,    j over fluid and wall neighbours,
+    (G p)_i = sum_j V_j (p_i + p_j) grad_i W_ij,    j over fluid and wall neighbours.
 
-where a wall particle carries no pressure of its own (p_j = 0 in the sum; the walls act
-through p_i sum_w V_w grad_i W_iw and through the divergence below).  This G is minus the
-adjoint of the divergence
+It is minus the adjoint of the divergence at every pressure column (fluid and walls)
 
     (D u)_i = sum_j V_j (u_j - u_i) . grad_i W_ij,     walls at rest (u_w = 0),
 
-in the volume-weighted inner products: sum_k V_k (G p)_k . u_k = - sum_i V_i p_i (D u)_i.
-So the composite Laplacian D R^-1 G (R = diag rho0) makes the projection exact and
-orthogonal in the kinetic-energy inner product (``backend`` notes).  ``gradient_matrix``
-returns G's two components in CSR form over all fluid columns.
+in the volume-weighted inner products: sum_k V_k (G p)_k . u_k = - sum_i V_i p_i (D u)_i
+(``tests/test_isph_ppe.py`` checks what follows from it: the composite Laplacian D R^-1 G,
+R = diag rho0, makes the projection exact, and K >= D R^-1 G keeps it from adding kinetic
+energy).  Options of ``gradient_matrix``: rows flagged there take the kernel-corrected
+difference form instead (Bonet & Lok 1999; ``surface_gradient = "corrected"``), wall columns
+with a normal the normal part only (``wall_constraint = "normal"``): both break the adjoint.
 
-Morris Laplacian (Morris, Fox & Zhu 1997; Cummins & Rudman 1999 eq. 19, Brookshaw's form):
+Morris Laplacian (Morris, Fox & Zhu 1997; Cummins & Rudman 1999 eq. 19, Brookshaw's form), in
+the symmetric graph form times -V_i (``morris_matrix``):
 
-    (L p)_i = sum_j 2 V_j (p_i - p_j) (r_ij . grad_i W_ij) / (r_ij^2 + eta^2),   eta = 0.01 h_k,
+    (L p)_i = sum_j w_ij (p_i - p_j),   w_ij = 2 V_i V_j |r_ij . grad_i W_ij| / ((r_ij^2 + eta^2) rho0_ij),
 
-over fluid neighbours; a wall neighbour w holds the ghost pressure p_w = p_i + rho0 a_i . (r_w - r_i)
-(the Neumann condition dp/dn = rho0 a . n, a the explicit acceleration), so that walls add to
-the right-hand side only (``morris_matrix``).
+eta = 0.01 h_k, over the fluid and wall neighbours that have a column.
 """
 import math
 

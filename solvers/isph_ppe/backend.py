@@ -55,7 +55,7 @@ from ..common.surface_tension import (END_NEUTRAL, MODE_SURFACE_ENERGY, capillar
                                       capillary_work, fit_frame_curvature, outermost_layer)
 from ..common.viscosity import viscous_acceleration
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene, SimulationBlowUp,
-                         check_supported, stop_requested)
+                         check_supported, resolve_options, stop_requested)
 from . import projection_operators as ops
 from .pressure_solver import SOLVERS, PressureSolver, amg_available
 
@@ -64,6 +64,20 @@ VERSION = "0.1.0"
 LAPLACIANS = ("composite", "morris")
 SOURCES = ("divergence-free", "combined")
 GRADIENTS = {"m4": 0, "thomas-couchman": 1}
+
+#: the options that take one of named values, and the values
+CHOICES = {
+    "laplacian": LAPLACIANS,
+    "surface_pressure": ("hydrostatic", "zero"),
+    "wall_pressure": ("solved", "extrapolated"),
+    "wall_constraint": ("full", "normal"),
+    "surface_detection": ("fluid", "walls-cover"),
+    "projection_positions": ("predicted", "current"),
+    "surface_gradient": ("symmetric", "corrected"),
+    "pressure_source": SOURCES,
+    "kernel_gradient": tuple(GRADIENTS),
+    "linear_solver": SOLVERS,
+}
 
 _STATUS_TEXT = {STATUS_NONFINITE: "non-finite position or velocity",
                 STATUS_LEFT_DOMAIN: "a fluid particle left the domain bounds"}
@@ -129,15 +143,8 @@ class ISPHPPE(Backend):
     }
 
     def resolved_options(self, scene: Scene) -> dict:
-        given = dict(scene.backend_options)
-        unknown = sorted(set(given) - set(self.options))
-        if unknown:
-            raise BackendOptionError(f"unknown option(s) {', '.join(unknown)} for backend '{self.name}'; "
-                                     f"allowed: {', '.join(sorted(self.options))}")
-        opts = {k: v[0] for k, v in self.options.items()}
-        opts.update(given)
-        for key, allowed in (("laplacian", LAPLACIANS), ("surface_gradient", ("corrected", "symmetric")), ("projection_positions", ("predicted", "current")), ("surface_detection", ("fluid", "walls-cover")), ("wall_constraint", ("normal", "full")), ("wall_pressure", ("solved", "extrapolated")), ("surface_pressure", ("hydrostatic", "zero")), ("pressure_source", SOURCES),
-                             ("kernel_gradient", tuple(GRADIENTS)), ("linear_solver", SOLVERS)):
+        opts = resolve_options(self, scene.backend_options)
+        for key, allowed in CHOICES.items():
             if opts[key] not in allowed:
                 raise BackendOptionError(f"backend option {key} must be one of {', '.join(allowed)}; "
                                          f"got {opts[key]!r}")

@@ -69,6 +69,8 @@ def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
     scene = _scene(10, options={"pressure_stabilisation": 1e-9, "linear_solver": "direct"})
     r = _Run(scene, ISPHPPE().resolved_options(scene))
     fluid, walls = r.nl.fluid, r.nl.walls
+    r._flag_surface(r.nl)
+    assert np.count_nonzero(r.flags[fluid]) >= 20        # the surface's Dirichlet rows are in the system
     vstar = r.vel[fluid] + r.dt * np.array([0.0, -9.81])
     wet = np.ones(walls.shape[0], dtype=bool)
     kmat, b, symmetric, asm = r._assemble(vstar, 1.0, wet)

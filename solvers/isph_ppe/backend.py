@@ -178,6 +178,8 @@ class ISPHPPE(Backend):
 
     def run(self, scene: Scene, progress=None) -> RunOutput:
         check_supported(self, scene)
+        if scene.resume is not None:
+            raise BackendOptionError(self.resume_refusal(scene))
         opts = self.resolved_options(scene)
         return _Run(scene, opts).run(self.name, progress)
 
@@ -347,7 +349,8 @@ class _Run:
         self.normal = np.zeros((n, 2))
         self.flags = np.zeros(n, dtype=np.int8)
         self.shift_work = np.zeros((n, 2))
-        self.ones = np.ones(n)
+        self.wet = np.ones(n, dtype=bool)      # the walls' wet/dry split, carried from step to step
+        self.unsettled = 0                     # steps whose split did not settle within WET_PASSES solves
         self.nl = build_list(self.pos, self.kind, 2.0 * hk + self.skin)
         self.wall_normal = np.zeros((n, 2))
         self.zero_normal = self.wall_normal.copy()
@@ -380,14 +383,7 @@ class _Run:
         fluid = nl.fluid
         pos, vel, kind = self.pos, self.vel, self.kind
         with clock.phase("surface"):
-            if self.surface_on:
-                outermost_layer(pos, kind, fluid, nl.start, nl.index, hk, self.threshold, self.walls_cover, self.flags,
-                                self.normal)
-            ops.flag_isolated(pos, fluid, nl.start, nl.index, hk, self.flags)
-            if not np.any(self.flags[fluid]) and fluid.shape[0]:
-                # no free surface (a closed domain): the pressure is fixed by one reference particle,
-                # the highest, at p = 0 (the level of a gauge pressure is free without a free surface)
-                self.flags[fluid[np.argmax(pos[fluid, 1])]] = 1
+            self._flag_surface(nl)
             if self.tension:
                 capillary_acceleration(pos, kind, self.mass, self.rho0, nl, hk, 0, self.cap)
         with clock.phase("explicit_terms"):
@@ -410,19 +406,17 @@ class _Run:
                 status, again, self.nl = refresh(self.nl, pos, kind, self.skin, self.bounds)
                 if status != STATUS_OK:
                     return status, rebuilt, 0, True, 0.0, 0.0, 0.0, 0.0
-                rebuilt = max(rebuilt, again)
+                rebuilt += again
                 nl = self.nl
-                if self.surface_on:
-                    outermost_layer(pos, kind, fluid, nl.start, nl.index, hk, self.threshold, self.walls_cover,
-                                    self.flags, self.normal)
-                ops.flag_isolated(pos, fluid, nl.start, nl.index, hk, self.flags)
+                self._flag_surface(nl)
         # the walls' wet/dry split (an active set): a wall carries a pressure unknown and its
         # divergence constraint while it is wet; a wet wall whose pressure comes out negative (it
         # would pull the fluid) dries, a dry wall that the projected flow would compress wets, and
         # the solve is repeated (at most WET_PASSES times) until the split holds
         walls = nl.walls
-        wet = self.p[walls] >= 0.0
+        wet = self.wet[walls]
         its, solve_s, ok = 0, 0.0, True
+        settled = False
         for _ in range(WET_PASSES):
             with clock.phase("pressure_assembly"):
                 kmat, b, symmetric, assembled = self._assemble(vstar, gf, wet)
@@ -438,9 +432,11 @@ class _Run:
             split = assembled.wet_split(pc, vnew, self.volume[fluid], self.volume[walls], dt,
                                         self._partner_rows(walls))
             if np.array_equal(split, wet):
+                settled = True
                 break
             wet = split
-        self.dry_walls = int(np.count_nonzero(~wet))
+        self.wet[walls] = wet
+        self.unsettled += 0 if settled else 1
         with clock.phase("update"):
             nf = fluid.shape[0]
             self.p[:] = 0.0
@@ -460,6 +456,9 @@ class _Run:
                                  & (pos[fluid, 1] >= b_[2]) & (pos[fluid, 1] <= b_[3])))
             shift = 0.0
             if self.shifting > 0.0 and finite:
+                _, again, self.nl = refresh(self.nl, pos, kind, self.skin, self.bounds)
+                rebuilt += again
+                nl = self.nl
                 shift = shift_particles(pos, vel, self.kernel_mass, self.rho0, self.flags, fluid, nl.start, nl.index, hk,
                                         self.shifting, dt, self.shift_work)
         if not finite:
@@ -509,21 +508,22 @@ class _Run:
             col_of = np.full(self.n, -1, dtype=np.int64)
             col_of[fluid] = np.arange(nf)
             col_of[walls[first]] = nf + np.arange(first.shape[0])
+            near = np.empty(first.shape[0])
+            ops.nearest_fluid(pos, kind, walls[first], nl.start, nl.index, near)
+            # a first-layer wall is an unknown while some fluid particle touches it (within
+            # WALL_REACH spacings): a wall that only the edge of a kernel reaches would hold its
+            # few far neighbours with a huge pressure
+            candidate = np.concatenate((~surf, wet[first] & (near < WALL_REACH * self.d)))
             deep = np.flatnonzero(partner >= 0)
             pc_deep = col_of[partner[deep]]
             ok = (pc_deep >= 0) & wet[deep]
+            ok[ok] = candidate[pc_deep[ok]]        # a dummy only of a wall whose pressure is solved
             rows = np.concatenate((np.arange(nf), nf + first, nf + deep[ok]))
             cols = np.concatenate((np.arange(nf), nf + np.arange(first.shape[0]), pc_deep[ok]))
             t = sp.csr_matrix((np.ones(rows.shape[0]), (rows, cols)), shape=(nf + nw, ncol))
             offset = np.zeros(nf + nw)
             rel = pos[walls[deep[ok]]] - pos[partner[deep[ok]]]
             offset[nf + deep[ok]] = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
-            # a first-layer wall is an unknown while some fluid particle touches it (within
-            # WALL_REACH spacings): a wall that only the edge of a kernel reaches would hold its
-            # few far neighbours with a huge pressure
-            near = np.empty(first.shape[0])
-            ops.nearest_fluid(pos, kind, walls[first], nl.start, nl.index, near)
-            candidate = np.concatenate((~surf, wet[first] & (near < WALL_REACH * self.d)))
         unknown = np.flatnonzero(candidate)
         m = unknown.shape[0]
         column = np.full(ncol, -1, dtype=np.int64)
@@ -550,12 +550,14 @@ class _Run:
         kmat = None
         weight = self.stabilisation
         if weight > 0.0:
-            particles = fluid if first is None else np.concatenate((fluid, walls[first]))
-            li, lj, lw = ops.morris_matrix(pos, kind, self.volume, self.rho0, local, particles[unknown], nl.start,
-                                           nl.index, hk)
-            lap = sp.csr_matrix((lw, lj, li), shape=(m, nf + nw))
-            b -= weight * (lap @ known_all)
-            kmat = weight * _columns((lap @ t).tocsr(), column, m)
+            # e T' L (T p + known): the Morris rows of every fluid and wall pressure, mapped onto the
+            # columns by T' as G is, so that the term is symmetric positive semidefinite
+            li, lj, lw = ops.morris_matrix(pos, kind, self.volume, self.rho0, local, np.concatenate((fluid, walls)),
+                                           nl.start, nl.index, hk)
+            lap = sp.csr_matrix((lw, lj, li), shape=(nf + nw, nf + nw))
+            tt = t.T.tocsr()
+            b -= weight * (tt @ (lap @ known_all))[unknown]
+            kmat = weight * (tt @ lap @ t).tocsr()[unknown][:, unknown]
         if self.composite:
             w2 = np.concatenate((vol / rho0, vol / rho0))
             kc = (g2du.T.tocsr() @ sp.csr_matrix((g2u.data * np.repeat(w2, np.diff(g2u.indptr)), g2u.indices,
@@ -564,6 +566,19 @@ class _Run:
         symmetric = g2dc is g2c
         return kmat.tocsr(), b, symmetric, _Assembled(unknown, p_known, g2, g2d, t, offset, wet, nf, extrapolation,
                                                       first)
+
+    def _flag_surface(self, nl):
+        """The Dirichlet rows at the current positions: the outermost layer, the isolated particles,
+        and (no free surface at all: a closed domain) one reference particle, the highest, since
+        the level of the pressure is free there."""
+        fluid = nl.fluid
+        self.flags[:] = 0
+        if self.surface_on:
+            outermost_layer(self.pos, self.kind, fluid, nl.start, nl.index, self.hk, self.threshold, self.walls_cover,
+                            self.flags, self.normal)
+        ops.flag_isolated(self.pos, fluid, nl.start, nl.index, self.hk, self.flags)
+        if not np.any(self.flags[fluid]) and fluid.shape[0]:
+            self.flags[fluid[np.argmax(self.pos[fluid, 1])]] = 1
 
     def _partner_rows(self, walls):
         """For each wall row of the list, the row (in ``walls``) of its first-layer partner; -1 for
@@ -594,7 +609,8 @@ class _Run:
         return -self.rho0[surf] * 0.5 * self.d * gf * (n[:, 0] * self.g[0] + n[:, 1] * self.g[1])
 
     # ------------------------------------------------------------------ frames
-    def frame_fields(self, t):
+    def frame_fields(self):
+        status, _, self.nl = refresh(self.nl, self.pos, self.kind, self.skin, self.bounds)
         nl = self.nl
         self.p_frame[:] = self.p
         # the frames' rho is the density the solver uses: rho0 with the divergence-free source (it
@@ -619,7 +635,7 @@ class _Run:
         frame_times: list[float] = []
 
         def take_frame(t):
-            self.frame_fields(t)
+            self.frame_fields()
             frame_times.append(t)
             frames["x"].append(self.pos[inv, 0].copy())
             frames["y"].append(self.pos[inv, 1].copy())
@@ -640,7 +656,7 @@ class _Run:
         with self.clock.phase("compilation"):
             saved = (self.pos.copy(), self.vel.copy())
             self.step(0)
-            self.frame_fields(0.0)
+            self.frame_fields()
             self.pos[:], self.vel[:] = saved
             self.p[:] = 0.0
             self.nl = build_list(self.pos, self.kind, 2.0 * self.hk + self.skin)
@@ -722,6 +738,7 @@ class _Run:
             "max_pressure_iterations": int(log["iterations"][:k].max()) if k else 0,
             "mean_pressure_solve_s": float(log["solve_time"][:k].mean()) if k else 0.0,
             "unconverged_pressure_solves": int(k - log["converged"][:k].sum()),
+            "unsettled_wall_splits": self.unsettled,
             "neighbour_rebuilds": rebuilds,
             "kernel_scale_m": hk,
             "support_radius_m": 2 * hk,

@@ -104,7 +104,7 @@ def gradient_matrix(pos, kind, volume, local, flags, wall_normal, rows, start, i
                 dx = pos[i, 0] - pos[j, 0]
                 dy = pos[i, 1] - pos[j, 1]
                 r2 = dx * dx + dy * dy
-                if j == i or r2 >= reach2 or (local[j] < 0 and kind[j] == FLUID):
+                if j == i or r2 >= reach2:
                     continue
                 r = math.sqrt(r2)
                 g = cdw * volume[j] * pressure_slope(r * inv_h, grad_mode) / r
@@ -238,32 +238,6 @@ def wall_extrapolation(pos, kind, rho0, local, walls, start, index, hk, gx, gy):
                 data[e] /= sw
             offset[a] = so / sw
     return indptr, indices, data, offset
-
-
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
-def divergence(pos, kind, volume, vel, rows, start, index, hk, grad_mode, out):
-    """(D u)_a of the module notes [s-1] for each fluid row a (walls at rest)."""
-    inv_h = 1.0 / hk
-    cdw = SIGMA_2D / (hk * hk * hk)
-    reach2 = 4.0 * hk * hk
-    for a in prange(rows.shape[0]):
-        i = rows[a]
-        s = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if j == i:
-                continue
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            r2 = dx * dx + dy * dy
-            if r2 >= reach2:
-                continue
-            r = math.sqrt(r2)
-            g = cdw * volume[j] * pressure_slope(r * inv_h, grad_mode) / r
-            uj = vel[j, 0] if kind[j] == FLUID else 0.0
-            vj = vel[j, 1] if kind[j] == FLUID else 0.0
-            s += g * ((uj - vel[i, 0]) * dx + (vj - vel[i, 1]) * dy)
-        out[a] = s
 
 
 @njit(cache=True, parallel=True)

@@ -60,7 +60,7 @@ def cmd_run(args) -> int:
         runs = runs[:1]
     from .provenance import oversubscription_hint
 
-    hint = oversubscription_hint()
+    hint = None if args.quiet else oversubscription_hint()     # advice, with the progress lines
     if hint:
         print(hint, file=sys.stderr)
     worst = 0

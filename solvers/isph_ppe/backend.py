@@ -342,7 +342,6 @@ class _Run:
         self.solver = PressureSolver(opts["linear_solver"], float(opts["solver_tolerance"]),
                                      int(opts["max_solver_iterations"]))
         self.p = np.zeros(n)
-        self.p_frame = np.zeros(n)
         self.rho = self.rho0.copy()
         self.visc = np.zeros((n, 2))
         self.acc = np.zeros((n, 2))
@@ -612,7 +611,6 @@ class _Run:
     def frame_fields(self):
         status, _, self.nl = refresh(self.nl, self.pos, self.kind, self.skin, self.bounds)
         nl = self.nl
-        self.p_frame[:] = self.p
         # the frames' rho is the density the solver uses: rho0 with the divergence-free source (it
         # computes none), the summation density with the density-invariant one
         if self.relax > 0.0:
@@ -641,7 +639,7 @@ class _Run:
             frames["y"].append(self.pos[inv, 1].copy())
             frames["u"].append(self.vel[inv, 0].copy())
             frames["v"].append(self.vel[inv, 1].copy())
-            frames["p"].append(self.p_frame[inv].copy())
+            frames["p"].append(self.p[inv].copy())
             frames["rho"].append(self.rho[inv].copy())
             if self.surface_on:
                 frames["is_surface"].append(self.flags[inv].astype(np.int8))

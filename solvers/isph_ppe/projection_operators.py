@@ -157,9 +157,10 @@ def gradient_matrix(pos, kind, volume, local, flags, wall_normal, rows, start, i
 @njit(cache=True, parallel=True, fastmath=PAIR_SUM)
 def morris_matrix(pos, kind, volume, rho0, local, rows, start, index, hk):
     """The Morris Laplacian of the module notes times -V_i, in the symmetric (graph) form, over
-    the fluid rows and the columns of ``gradient_matrix``: off-diagonal entries -w_ij, diagonal
-    sum_j w_ij, w_ij = 2 V_i V_j |r_ij . grad_i W_ij| / ((r_ij^2 + eta^2) rho0_ij), rho0_ij the
-    mean density of the pair (a wall takes the fluid's)."""
+    the rows given (fluid and wall) and the columns of ``gradient_matrix``: off-diagonal entries
+    -w_ij, diagonal sum_j w_ij, w_ij = 2 V_i V_j |r_ij . grad_i W_ij| / ((r_ij^2 + eta^2) rho0_ij),
+    rho0_ij the mean density of the pair, a wall taking its fluid partner's (so that w_ij = w_ji
+    whatever the walls' material)."""
     n = rows.shape[0]
     size = np.empty(n, np.int64)
     _neighbour_counts(pos, kind, local, rows, start, index, hk, False, size)
@@ -185,8 +186,9 @@ def morris_matrix(pos, kind, volume, rho0, local, rows, start, index, hk):
             if r2 >= reach2:
                 continue
             r = math.sqrt(r2)
-            rj = rho0[j] if kind[j] == FLUID else rho0[i]
-            w = -4.0 * volume[i] * volume[j] * cdw * m4_slope(r * inv_h) * r / ((r2 + eta2) * (rho0[i] + rj))
+            ri = rho0[i] if kind[i] == FLUID else rho0[j]
+            rj = rho0[j] if kind[j] == FLUID else ri
+            w = -4.0 * volume[i] * volume[j] * cdw * m4_slope(r * inv_h) * r / ((r2 + eta2) * (ri + rj))
             diag += w
             indices[q] = local[j]
             data[q] = -w

@@ -85,6 +85,58 @@ def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
     assert np.abs(residual[asm.unknown]).max() < 1e-6 * np.abs(scale).max()
 
 
+@pytest.mark.parametrize("options", [{}, {"pressure_source": "combined"}, {"laplacian": "morris"}])
+def test_the_compiled_system_is_the_sparse_products(options):
+    """The default walls' system composed by compiled loops on the unknowns (``_assemble_compiled``)
+    against the scipy.sparse products T' G' W G T + e T' L T of ``_assemble``: the same K, b,
+    pressures, gradient and next wet/dry split, on a dam break that has moved (Dirichlet surface
+    rows, dry walls and dummy walls all in the system)."""
+    case = load_case("dam_break", ["time.end=0.01", "time.output_interval=0.005"])
+    scene = build_scene(case.runs({"resolution": 10})[0], options)
+    r = _Run(scene, ISPHPPE().resolved_options(scene))
+    assert r.compiled_assembly
+    for k in range(40):
+        assert r.step(k)[0] == 0
+    fluid, walls = r.nl.fluid, r.nl.walls
+    r._flag_surface(r.nl)
+    wet = r.wet[walls].copy()
+    assert np.count_nonzero(r.flags[fluid]) > 10 and np.count_nonzero(~wet) > 0
+    assert np.count_nonzero(r.partner_of[walls] >= 0) > 10
+    vstar = r.vel[fluid] + r.dt * np.array([0.0, -9.81])
+    k1, b1, sym1, a1 = r._assemble(vstar, 1.0, wet)
+    k2, b2, sym2, a2 = r._assemble_compiled(vstar, 1.0, wet)
+    assert sym1 == sym2
+    assert abs(k1 - k2).max() <= 1e-12 * abs(k1).max()
+    assert np.abs(b1 - b2).max() <= 1e-12 * np.abs(b1).max()
+    x = np.random.default_rng(3).normal(size=b1.shape[0])
+    p1, p2 = a1.columns(x), a2.columns(x)
+    assert np.array_equal(p1, p2)
+    assert np.allclose(a1.gradient(p1), a2.gradient(p2), rtol=0, atol=1e-12 * np.abs(a1.gradient(p1)).max())
+    assert np.array_equal(a1.guess(r.p, fluid, walls), a2.guess(r.p, fluid, walls))
+    vnew = vstar - r.dt * a1.gradient(p1) / r.rho0[fluid][:, None]
+    rows = r._partner_rows(walls)
+    assert np.array_equal(a1.wet_split(p1, vnew, r.volume[fluid], r.volume[walls], r.dt, rows),
+                          a2.wet_split(p2, vnew, r.volume[fluid], r.volume[walls], r.dt, rows))
+
+
+def test_compiled_conjugate_gradients_solve_an_spd_system():
+    """The compiled CG against a direct solve of a random sparse SPD matrix, to its tolerance."""
+    import scipy.sparse as sp
+
+    from sphbench.solvers.isph_ppe.pressure_solver import conjugate_gradients
+
+    rng = np.random.default_rng(5)
+    a = sp.random(300, 300, density=0.02, random_state=rng, format="csr")
+    k = (a @ a.T + sp.identity(300)).tocsr()
+    b = rng.normal(size=300)
+    x, its, ok = conjugate_gradients(k.indptr.astype(np.int64), k.indices.astype(np.int64), k.data, b, np.zeros(300),
+                                     1e-10, 1000)
+    assert ok and 0 < its < 300
+    exact = np.linalg.solve(k.toarray(), b)
+    assert np.linalg.norm(x - exact) <= 1e-8 * np.linalg.norm(exact)
+    assert np.linalg.norm(k @ x - b) <= 1e-10 * np.linalg.norm(b)
+
+
 def test_options_are_checked_by_name_and_value():
     scene = _scene(10)
     backend = ISPHPPE()

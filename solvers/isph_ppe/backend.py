@@ -41,6 +41,7 @@ import math
 import time
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
@@ -226,10 +227,50 @@ class _Assembled(NamedTuple):
             return (ext @ pall[:nf] + c) >= 0.0
         mv = np.concatenate((vol_f * vnew[:, 0], vol_f * vnew[:, 1]))
         div = -(self.g2d.T @ mv)[nf:] / vol_w               # D u at the walls [s-1]
-        split = np.where(self.wet, pall[nf:] >= 0.0, div < -DRY_TOLERANCE / dt)
-        deep = partner >= 0
-        split[deep] = split[partner[deep]]
-        return split
+        return _next_split(self.wet, pall[nf:], div, dt, partner)
+
+
+class _CompiledSystem(NamedTuple):
+    """A step's system assembled by ``projection_operators.compose_system`` (solved walls with
+    the full constraint): ``unknown_of`` maps each of the list's fluid and wall columns to its
+    unknown (-1: known), ``known`` their known part [Pa] (surface values, dummy offsets)."""
+    unknown_of: np.ndarray       # (n_f + n_w,)
+    known: np.ndarray            # (n_f + n_w,) [Pa]
+    owner: np.ndarray            # (m,) the list column whose pressure each unknown is
+    gradient_csr: tuple          # G over the list's columns: (indptr, indices, gx, gy)
+    wet: np.ndarray
+    nf: int
+
+    def columns(self, x):
+        pall = self.known.copy()
+        has = self.unknown_of >= 0
+        pall[has] += x[self.unknown_of[has]]
+        return pall
+
+    def guess(self, p, fluid, walls):
+        return p[np.concatenate((fluid, walls))[self.owner]]
+
+    def gradient(self, pall):
+        gi, gj, gx, gy = self.gradient_csr
+        out = np.empty((self.nf, 2))
+        ops.apply_gradient(gi, gj, gx, gy, pall, out)
+        return out
+
+    def wet_split(self, pall, vnew, vol_f, vol_w, dt, partner):
+        gi, gj, gx, gy = self.gradient_csr
+        nf = self.nf
+        div = -ops.column_sums(gi, gj, gx, gy, vol_f * vnew[:, 0], vol_f * vnew[:, 1], pall.shape[0])[nf:] / vol_w
+        return _next_split(self.wet, pall[nf:], div, dt, partner)
+
+
+def _next_split(wet, p_walls, div, dt, partner):
+    """The solved walls' active set: a wet wall stays wet while its pressure is >= 0, a dry wall
+    wets when the projected flow compresses it (its divergence ``div`` below -DRY_TOLERANCE /
+    dt); the deeper walls follow their first-layer partner (``partner``: its row, or -1)."""
+    split = np.where(wet, p_walls >= 0.0, div < -DRY_TOLERANCE / dt)
+    deep = partner >= 0
+    split[deep] = split[partner[deep]]
+    return split
 
 
 def _dummy_partners(pos, kind, faces, d) -> np.ndarray:
@@ -364,6 +405,9 @@ class _Run:
         # solved walls: the first layer (within d of a face) carries the pressure unknowns, each
         # deeper wall particle is the dummy of its nearest first-layer particle
         self.partner_of = _dummy_partners(self.pos, self.kind, scene.walls, d)
+        # the default walls' system is composed by compiled loops; the other wall options by
+        # scipy.sparse products (``_assemble``)
+        self.compiled_assembly = not self.extrapolated_walls and not self.normal_walls
         fluid_mats = sorted({int(m) for m, k in zip(mat, self.kind) if k == FLUID})
         self.wall_density = float(scene.materials[fluid_mats[0]].density) if fluid_mats else 1000.0
         self.clock = PhaseClock()
@@ -413,15 +457,19 @@ class _Run:
         # would pull the fluid) dries, a dry wall that the projected flow would compress wets, and
         # the solve is repeated (at most WET_PASSES times) until the split holds
         walls = nl.walls
+        nf = fluid.shape[0]
         wet = self.wet[walls]
         its, solve_s, ok = 0, 0.0, True
         settled = False
+        cache = {}
+        start_p = self.p           # each pass starts from the last one's pressure (the first: the last step's)
         for _ in range(WET_PASSES):
             with clock.phase("pressure_assembly"):
-                kmat, b, symmetric, assembled = self._assemble(vstar, gf, wet)
+                kmat, b, symmetric, assembled = (self._assemble_compiled if self.compiled_assembly
+                                                 else self._assemble)(vstar, gf, wet, cache)
             t0 = time.perf_counter()
             with clock.phase("pressure_solve"):
-                x, n_its, converged = self.solver.solve(kmat, b, assembled.guess(self.p, fluid, walls), symmetric)
+                x, n_its, converged = self.solver.solve(kmat, b, assembled.guess(start_p, fluid, walls), symmetric)
             solve_s += time.perf_counter() - t0
             its += n_its
             ok = ok and converged
@@ -434,6 +482,9 @@ class _Run:
                 settled = True
                 break
             wet = split
+            start_p = self.p.copy()
+            start_p[fluid] = pc[:nf]
+            start_p[walls] = pc[nf:]
         self.wet[walls] = wet
         self.unsettled += 0 if settled else 1
         with clock.phase("update"):
@@ -466,7 +517,106 @@ class _Run:
             return STATUS_LEFT_DOMAIN, rebuilt, its, ok, solve_s, ke, vmax, shift
         return STATUS_OK, rebuilt, its, ok, solve_s, ke, vmax, shift
 
-    def _assemble(self, vstar, gf, wet):
+    def _solved_walls(self, surf, wet, gx, gy):
+        """The solved walls' columns: the first layer (rows of the list's walls), which of the
+        columns (the fluid's, then the first layer's) are unknowns, the deeper walls that are
+        dummies (their rows), the column of each one's partner, and their offsets
+        rho0 g . (r - r_partner) [Pa].  A first-layer wall is an unknown while it is wet and some
+        fluid particle touches it (within WALL_REACH spacings: a wall that only the edge of a
+        kernel reaches would hold its few far neighbours with a huge pressure); a deeper wall is a
+        dummy only of a wall whose pressure is solved."""
+        nl, pos = self.nl, self.pos
+        fluid, walls = nl.fluid, nl.walls
+        nf = fluid.shape[0]
+        partner = self.partner_of[walls]                 # particle index of the partner, -1 if first layer
+        first = np.flatnonzero(partner < 0)
+        col_of = np.full(self.n, -1, dtype=np.int64)
+        col_of[fluid] = np.arange(nf)
+        col_of[walls[first]] = nf + np.arange(first.shape[0])
+        near = np.empty(first.shape[0])
+        ops.nearest_fluid(pos, self.kind, walls[first], nl.start, nl.index, near)
+        candidate = np.concatenate((~surf, wet[first] & (near < WALL_REACH * self.d)))
+        deep = np.flatnonzero(partner >= 0)
+        pc_deep = col_of[partner[deep]]
+        ok = (pc_deep >= 0) & wet[deep]
+        ok[ok] = candidate[pc_deep[ok]]
+        dummies = deep[ok]
+        rel = pos[walls[dummies]] - pos[partner[dummies]]
+        return first, candidate, dummies, pc_deep[ok], self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
+
+    def _assemble_compiled(self, vstar, gf, wet, cache=None):
+        """The step's system with solved walls and the full wall constraint (the default), built
+        by ``projection_operators.compose_system`` on the unknowns directly: the same K and b as
+        ``_assemble``'s sparse products (``tests/test_isph_ppe.py`` compares them).  ``cache``: a
+        dict kept over the passes of one step's solve."""
+        cache = {} if cache is None else cache
+        nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
+        fluid, walls = nl.fluid, nl.walls
+        nf, nw = fluid.shape[0], walls.shape[0]
+        local = np.full(self.n, -1, dtype=np.int64)
+        local[fluid] = np.arange(nf)
+        local[walls] = nf + np.arange(nw)
+        surf = self.flags[fluid] != 0
+        vol = self.volume[fluid]
+        rho0 = self.rho0[fluid]
+        gx, gy = gf * self.g[0], gf * self.g[1]
+        first, candidate, dummies, partners, dummy_offset = self._solved_walls(surf, wet, gx, gy)
+        unknown = np.flatnonzero(candidate)
+        m = unknown.shape[0]
+        column = np.full(nf + first.shape[0], -1, dtype=np.int64)
+        column[unknown] = np.arange(m)
+        unknown_of = np.full(nf + nw, -1, dtype=np.int64)
+        unknown_of[:nf] = column[:nf]
+        unknown_of[nf + first] = column[nf:]
+        unknown_of[nf + dummies] = column[partners]
+        known = np.zeros(nf + nw)
+        if self.hydrostatic_surface:
+            known[:nf][surf] = self._surface_values(fluid, gf)
+        known[nf + dummies] = dummy_offset
+        owner = np.concatenate((np.arange(nf), nf + first))[unknown]
+        if "gradient" not in cache:
+            # G and the Morris rows over the list's columns do not depend on the wet/dry split:
+            # made once a step, for every pass of its solve
+            cache["gradient"] = ops.gradient_matrix(pos, kind, self.volume, local,
+                                                    self.flags if self.corrected_surface else self.no_flags,
+                                                    self.zero_normal, fluid, nl.start, nl.index, hk, self.grad_mode)
+            if self.stabilisation > 0.0:
+                cache["morris"] = ops.morris_matrix(pos, kind, self.volume, self.rho0, local,
+                                                    np.concatenate((fluid, walls)), nl.start, nl.index, hk)
+        gi, gj, gxs, gys = cache["gradient"]
+        a_ptr, a_idx, a_val, g_known = ops.restrict_columns(gi, gj, np.stack((gxs, gys), axis=1), unknown_of, known)
+        at_ptr, at_idx, at_val = ops.transpose(a_ptr, a_idx, a_val, m)
+        own_ptr, own_rows = ops.owners(unknown_of, m)
+        weight = self.stabilisation
+        if weight > 0.0:
+            li, lj, lw = cache["morris"]
+            l_ptr, l_idx, l_val, l_known = ops.restrict_columns(li, lj, lw[:, None], unknown_of, known)
+        else:
+            l_ptr, l_idx, l_val, l_known = (np.zeros(nf + nw + 1, np.int64), np.zeros(0, np.int32),
+                                            np.zeros((0, 1)), np.zeros((nf + nw, 1)))
+        source = np.zeros(m)
+        if self.relax > 0.0:
+            source[: np.count_nonzero(~surf)] = self._density_source(fluid, surf, vol, rho0)
+        mvx = vol * (vstar[:, 0] - dt * g_known[:, 0] / rho0)
+        mvy = vol * (vstar[:, 1] - dt * g_known[:, 1] / rho0)
+        b = ops.system_rhs(m, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known[:, 0], weight, dt, source)
+        k_ptr, k_idx, k_val = ops.compose_system(m, a_ptr, a_idx, a_val, vol / rho0, at_ptr, at_idx, at_val,
+                                                 l_ptr, l_idx, l_val, own_ptr, own_rows, weight, self.composite,
+                                                 max(1, numba.get_num_threads()))
+        kmat = sp.csr_matrix((k_val, k_idx, k_ptr), shape=(m, m))
+        return kmat, b, True, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys), wet, nf)
+
+    def _density_source(self, fluid, surf, vol, rho0):
+        """V relax (rho / rho0 - 1) / dt on the fluid rows off the surface whose support the
+        surface does not truncate (0 on the others): the density-invariant part of the source."""
+        nl, dt = self.nl, self.dt
+        summation_density(self.pos, self.kernel_mass, fluid, nl.start, nl.index, self.hk, self.rho)
+        full = np.empty(fluid.shape[0], dtype=np.int8)
+        ops.complete_support(self.pos, self.kind, self.flags, fluid, nl.start, nl.index, self.hk, full)
+        s_f = np.where(full == 1, self.relax * (self.rho[fluid] / rho0 - 1.0) / dt, 0.0)
+        return (vol * s_f)[~surf]
+
+    def _assemble(self, vstar, gf, wet, cache=None):
         """The step's system K p = b (``projection_operators``' notes) on its unknowns: the fluid
         rows off the surface, and (``wall_pressure = "solved"``) the wet walls of the first layer
         that have fluid within their support, the deeper walls their dummies (p = p_partner +
@@ -500,29 +650,13 @@ class _Run:
             ncol = nf
             candidate = ~surf
         else:
-            # the first layer's walls are columns; a deeper wall is its partner's dummy
-            partner = self.partner_of[walls]                 # particle index of the partner, -1 if first layer
-            first = np.flatnonzero(partner < 0)
+            first, candidate, dummies, partners, dummy_offset = self._solved_walls(surf, wet, gx, gy)
             ncol = nf + first.shape[0]
-            col_of = np.full(self.n, -1, dtype=np.int64)
-            col_of[fluid] = np.arange(nf)
-            col_of[walls[first]] = nf + np.arange(first.shape[0])
-            near = np.empty(first.shape[0])
-            ops.nearest_fluid(pos, kind, walls[first], nl.start, nl.index, near)
-            # a first-layer wall is an unknown while some fluid particle touches it (within
-            # WALL_REACH spacings): a wall that only the edge of a kernel reaches would hold its
-            # few far neighbours with a huge pressure
-            candidate = np.concatenate((~surf, wet[first] & (near < WALL_REACH * self.d)))
-            deep = np.flatnonzero(partner >= 0)
-            pc_deep = col_of[partner[deep]]
-            ok = (pc_deep >= 0) & wet[deep]
-            ok[ok] = candidate[pc_deep[ok]]        # a dummy only of a wall whose pressure is solved
-            rows = np.concatenate((np.arange(nf), nf + first, nf + deep[ok]))
-            cols = np.concatenate((np.arange(nf), nf + np.arange(first.shape[0]), pc_deep[ok]))
+            rows = np.concatenate((np.arange(nf), nf + first, nf + dummies))
+            cols = np.concatenate((np.arange(nf), nf + np.arange(first.shape[0]), partners))
             t = sp.csr_matrix((np.ones(rows.shape[0]), (rows, cols)), shape=(nf + nw, ncol))
             offset = np.zeros(nf + nw)
-            rel = pos[walls[deep[ok]]] - pos[partner[deep[ok]]]
-            offset[nf + deep[ok]] = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
+            offset[nf + dummies] = dummy_offset
         unknown = np.flatnonzero(candidate)
         m = unknown.shape[0]
         column = np.full(ncol, -1, dtype=np.int64)
@@ -538,11 +672,7 @@ class _Run:
         known_all = t @ p_known + offset
         source = np.zeros(m)
         if self.relax > 0.0:
-            summation_density(pos, self.kernel_mass, fluid, nl.start, nl.index, hk, self.rho)
-            full = np.empty(nf, dtype=np.int8)
-            ops.complete_support(pos, kind, self.flags, fluid, nl.start, nl.index, hk, full)
-            s_f = np.where(full == 1, self.relax * (self.rho[fluid] / rho0 - 1.0) / dt, 0.0)
-            source[: np.count_nonzero(~surf)] = (vol * s_f)[~surf]
+            source[: np.count_nonzero(~surf)] = self._density_source(fluid, surf, vol, rho0)
         ka = g2 @ known_all
         mv = np.concatenate((vol * (vstar[:, 0] - dt * ka[:nf] / rho0), vol * (vstar[:, 1] - dt * ka[nf:] / rho0)))
         b = (g2du.T @ mv + source) / dt

@@ -4,8 +4,9 @@ K is symmetric positive definite for the composite Laplacian (``laplacian = "com
 and for the Morris Laplacian of one fluid; with fluids of different densities the Morris
 matrix is not symmetric.  Solvers (option ``linear_solver``):
 
-* ``"cg"``: conjugate gradients (Hestenes & Stiefel 1952) with the Jacobi preconditioner;
-  BiCGSTAB (van der Vorst 1992) where K is not symmetric;
+* ``"cg"``: conjugate gradients (Hestenes & Stiefel 1952) with the Jacobi preconditioner,
+  compiled (``conjugate_gradients``); scipy's BiCGSTAB (van der Vorst 1992) where K is not
+  symmetric;
 * ``"amg"``: the same Krylov method preconditioned by one V-cycle of smoothed-aggregation
   algebraic multigrid (pyamg; Vanek, Mandel & Brezina 1996), its hierarchy built every step;
 * ``"direct"``: sparse LU (SuperLU), exact to rounding (for tests and small cases).
@@ -17,9 +18,12 @@ with its last iterate.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numba import njit, prange
 
 SOLVERS = ("cg", "amg", "direct")
 
@@ -50,6 +54,11 @@ class PressureSolver:
         if self.kind == "direct":
             x = spla.splu(k.tocsc(), permc_spec="COLAMD").solve(b)
             return x, 1, bool(np.all(np.isfinite(x)))
+        if self.kind == "cg" and symmetric:
+            x, its, ok = conjugate_gradients(k.indptr.astype(np.int64), k.indices.astype(np.int64),
+                                             k.data, b, np.ascontiguousarray(x0, dtype=np.float64), self.tol,
+                                             self.max_iterations)
+            return x, int(its), bool(ok)
         if self.kind == "amg":
             import pyamg
 
@@ -68,3 +77,56 @@ class PressureSolver:
         x, info = method(k, b, x0=x0, rtol=self.tol, atol=0.0, maxiter=self.max_iterations, M=precond,
                          callback=tick)
         return x, count[0], info == 0
+
+
+@njit(cache=True, parallel=True)
+def _product(indptr, indices, data, x, out):
+    for a in prange(indptr.shape[0] - 1):
+        s = 0.0
+        for e in range(indptr[a], indptr[a + 1]):
+            s += data[e] * x[indices[e]]
+        out[a] = s
+
+
+@njit(cache=True)
+def conjugate_gradients(indptr, indices, data, b, x0, tol, max_iterations):
+    """Preconditioned conjugate gradients (Hestenes & Stiefel 1952) on the CSR matrix K, the
+    Jacobi preconditioner, from x0, until ||b - K x|| <= tol ||b|| (scipy's ``cg`` criterion
+    with atol = 0).  Returns (x, iterations, converged)."""
+    m = b.shape[0]
+    inv_diag = np.ones(m)
+    for a in range(m):
+        for e in range(indptr[a], indptr[a + 1]):
+            if indices[e] == a and data[e] != 0.0:
+                inv_diag[a] = 1.0 / data[e]
+    x = x0.copy()
+    r = np.empty(m)
+    _product(indptr, indices, data, x, r)
+    for a in range(m):
+        r[a] = b[a] - r[a]
+    goal = tol * math.sqrt(np.dot(b, b))
+    if math.sqrt(np.dot(r, r)) <= goal:
+        return x, 0, True
+    z = inv_diag * r
+    d = z.copy()
+    rz = np.dot(r, z)
+    q = np.empty(m)
+    for it in range(1, max_iterations + 1):
+        _product(indptr, indices, data, d, q)
+        dq = np.dot(d, q)
+        if dq <= 0.0:
+            return x, it, False
+        alpha = rz / dq
+        for a in range(m):
+            x[a] += alpha * d[a]
+            r[a] -= alpha * q[a]
+        if math.sqrt(np.dot(r, r)) <= goal:
+            return x, it, True
+        for a in range(m):
+            z[a] = inv_diag[a] * r[a]
+        rz_new = np.dot(r, z)
+        beta = rz_new / rz
+        rz = rz_new
+        for a in range(m):
+            d[a] = z[a] + beta * d[a]
+    return x, max_iterations, False

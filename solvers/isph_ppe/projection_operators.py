@@ -298,3 +298,213 @@ def nearest_fluid(pos, kind, rows, start, index, out):
             dy = pos[i, 1] - pos[j, 1]
             best = min(best, dx * dx + dy * dy)
         out[a] = math.sqrt(best)
+
+
+# ---------------------------------------------------------------------------------------------
+# The system on its unknowns, compiled (``backend._Run._assemble_compiled``): the operators
+# above are over the list's fluid and wall columns (``local``); a step's unknowns are a subset
+# of them, with every other pressure known (the surface rows' Dirichlet values, a dummy wall's
+# p = p_partner + offset: ``unknown_of`` maps a local column to its unknown, or -1, and
+# ``known`` is the known part of every column).  Then
+#
+#     A = G on the unknowns (its known part g_k moved to the right-hand side),
+#     K = A' W A + e P' L_u,  W = diag(V / rho0),
+#
+# L_u the Morris rows with their columns on the unknowns and P' the sum of the rows that one
+# unknown carries (a first-layer wall and its dummies), the same K as the sparse products
+# T' G' W G T and T' L T of ``backend._Run._assemble`` (a test compares them).
+
+@njit(cache=True)
+def restrict_columns(indptr, indices, data, unknown_of, known):
+    """The columns of a CSR matrix (``data`` (nnz, k): k values an entry) on the unknowns,
+    the entries of one row that fall on the same unknown summed; and each row's product with
+    the known pressures, (rows, k).  Returns (indptr, indices, data, known_product)."""
+    n = indptr.shape[0] - 1
+    kk = data.shape[1]
+    out_ptr = np.zeros(n + 1, np.int64)
+    out_idx = np.empty(indices.shape[0], np.int32)
+    out = np.zeros((indices.shape[0], kk))
+    kprod = np.zeros((n, kk))
+    q = 0
+    for a in range(n):
+        first = q
+        for e in range(indptr[a], indptr[a + 1]):
+            c = indices[e]
+            kn = known[c]
+            if kn != 0.0:
+                for s in range(kk):
+                    kprod[a, s] += data[e, s] * kn
+            u = unknown_of[c]
+            if u < 0:
+                continue
+            at = -1
+            for f in range(first, q):
+                if out_idx[f] == u:
+                    at = f
+                    break
+            if at < 0:
+                at = q
+                out_idx[q] = u
+                q += 1
+            for s in range(kk):
+                out[at, s] += data[e, s]
+        out_ptr[a + 1] = q
+    return out_ptr, out_idx[:q].copy(), out[:q].copy(), kprod
+
+
+@njit(cache=True)
+def transpose(indptr, indices, data, ncols):
+    """The transpose of a CSR matrix with ``data`` (nnz, k): (indptr, indices, data) of its
+    ``ncols`` rows, each row's entries in increasing column order."""
+    n = indptr.shape[0] - 1
+    nnz = indices.shape[0]
+    count = np.zeros(ncols + 1, np.int64)
+    for e in range(nnz):
+        count[indices[e] + 1] += 1
+    for c in range(ncols):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    out_idx = np.empty(nnz, np.int32)
+    out = np.empty((nnz, data.shape[1]))
+    for a in range(n):
+        for e in range(indptr[a], indptr[a + 1]):
+            c = indices[e]
+            f = fill[c]
+            out_idx[f] = a
+            out[f] = data[e]
+            fill[c] = f + 1
+    return count, out_idx, out
+
+
+@njit(cache=True)
+def owners(unknown_of, m):
+    """(indptr, rows): for each unknown, the local rows it carries (itself and its dummies)."""
+    count = np.zeros(m + 1, np.int64)
+    for r in range(unknown_of.shape[0]):
+        if unknown_of[r] >= 0:
+            count[unknown_of[r] + 1] += 1
+    for c in range(m):
+        count[c + 1] += count[c]
+    fill = count[:-1].copy()
+    rows = np.empty(count[m], np.int64)
+    for r in range(unknown_of.shape[0]):
+        u = unknown_of[r]
+        if u >= 0:
+            rows[fill[u]] = r
+            fill[u] += 1
+    return count, rows
+
+
+@njit(cache=True, parallel=True)
+def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr, l_idx, l_val, own_ptr, own_rows,
+                   stabilisation, composite, chunks):
+    """K = A' W A + e P' L_u of the notes above in CSR form (Gustavson's row-by-row product):
+    ``a`` the gradient on the unknowns (a row per fluid row, values (gx, gy)), ``at`` its
+    transpose, ``weight`` W's diagonal, ``l`` the Morris rows on the unknowns, ``own`` P (the
+    local rows of each unknown).  ``composite`` False leaves A' W A out (the Morris Laplacian
+    alone).  Rows are split in ``chunks`` parts, each with its own accumulator."""
+    size = np.zeros(m, np.int64)
+    per = (m + chunks - 1) // chunks
+    for t in prange(chunks):
+        mark = np.full(m, -1, np.int64)
+        for c in range(t * per, min(m, (t + 1) * per)):
+            k = 0
+            if composite:
+                for e1 in range(at_ptr[c], at_ptr[c + 1]):
+                    r = at_idx[e1]
+                    for e2 in range(a_ptr[r], a_ptr[r + 1]):
+                        c2 = a_idx[e2]
+                        if mark[c2] != c:
+                            mark[c2] = c
+                            k += 1
+            if stabilisation != 0.0:
+                for o in range(own_ptr[c], own_ptr[c + 1]):
+                    r = own_rows[o]
+                    for e2 in range(l_ptr[r], l_ptr[r + 1]):
+                        c2 = l_idx[e2]
+                        if mark[c2] != c:
+                            mark[c2] = c
+                            k += 1
+            size[c] = k
+    indptr = np.zeros(m + 1, np.int64)
+    for c in range(m):
+        indptr[c + 1] = indptr[c] + size[c]
+    indices = np.empty(indptr[m], np.int32)
+    data = np.empty(indptr[m])
+    for t in prange(chunks):
+        slot = np.full(m, -1, np.int64)
+        for c in range(t * per, min(m, (t + 1) * per)):
+            q = indptr[c]
+            if composite:
+                for e1 in range(at_ptr[c], at_ptr[c + 1]):
+                    r = at_idx[e1]
+                    wx = weight[r] * at_val[e1, 0]
+                    wy = weight[r] * at_val[e1, 1]
+                    for e2 in range(a_ptr[r], a_ptr[r + 1]):
+                        c2 = a_idx[e2]
+                        v = wx * a_val[e2, 0] + wy * a_val[e2, 1]
+                        s = slot[c2]
+                        if s < indptr[c]:
+                            slot[c2] = q
+                            indices[q] = c2
+                            data[q] = v
+                            q += 1
+                        else:
+                            data[s] += v
+            if stabilisation != 0.0:
+                for o in range(own_ptr[c], own_ptr[c + 1]):
+                    r = own_rows[o]
+                    for e2 in range(l_ptr[r], l_ptr[r + 1]):
+                        c2 = l_idx[e2]
+                        v = stabilisation * l_val[e2, 0]
+                        s = slot[c2]
+                        if s < indptr[c]:
+                            slot[c2] = q
+                            indices[q] = c2
+                            data[q] = v
+                            q += 1
+                        else:
+                            data[s] += v
+    return indptr, indices, data
+
+
+@njit(cache=True)
+def system_rhs(m, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known, stabilisation, dt, source):
+    """b = (A' M v + source) / dt - e P' L_u p_known: the right-hand side of K p = b, with
+    ``mvx``, ``mvy`` the volume-weighted velocity V (v* - dt g_k / rho0) of the fluid rows and
+    ``l_known`` the Morris rows' product with the known pressures."""
+    b = np.empty(m)
+    for c in range(m):
+        s = 0.0
+        for e in range(at_ptr[c], at_ptr[c + 1]):
+            r = at_idx[e]
+            s += at_val[e, 0] * mvx[r] + at_val[e, 1] * mvy[r]
+        lk = 0.0
+        for o in range(own_ptr[c], own_ptr[c + 1]):
+            lk += l_known[own_rows[o]]
+        b[c] = (s + source[c]) / dt - stabilisation * lk
+    return b
+
+
+@njit(cache=True, parallel=True)
+def apply_gradient(indptr, indices, gx, gy, p, out):
+    """out (rows, 2) = G p of the CSR gradient over local columns."""
+    for a in prange(indptr.shape[0] - 1):
+        sx = 0.0
+        sy = 0.0
+        for e in range(indptr[a], indptr[a + 1]):
+            sx += gx[e] * p[indices[e]]
+            sy += gy[e] * p[indices[e]]
+        out[a, 0] = sx
+        out[a, 1] = sy
+
+
+@njit(cache=True)
+def column_sums(indptr, indices, gx, gy, ux, uy, ncols):
+    """G' u: for each local column, sum over the rows of gx u_x + gy u_y (the divergence's
+    transpose form, -V D u, at every column)."""
+    out = np.zeros(ncols)
+    for a in range(indptr.shape[0] - 1):
+        for e in range(indptr[a], indptr[a + 1]):
+            out[indices[e]] += gx[e] * ux[a] + gy[e] * uy[a]
+    return out

@@ -305,7 +305,8 @@ class Backend:
     supports: frozenset[str] = frozenset()
     options: Mapping[str, tuple[object, str]] = {}
     #: whether the case's ``numerics.dt`` sets (or caps) the backend's time step; the
-    #: stability study's dt sweeps skip a backend that chooses its own (an external solver)
+    #: stability study's dt sweeps skip a backend that chooses its own (an external solver).
+    #: A method of the case's backend options (a dict) when an option decides it
     follows_case_dt: bool = True
     #: options (``"name"``: any value other than the default) or option values
     #: (``"name=value"``) kept for experiments only, each with the measured reason it is not

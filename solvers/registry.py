@@ -36,12 +36,14 @@ OPTIONAL = {
 }
 
 
-#: Built-in backends kept out of the default matrix until they pass their validation: name ->
-#: (the class, why).  ``sphbench backends`` lists them, ``--backend NAME`` / ``--backends NAME``
-#: runs them, the conformance kit checks them.
+#: Built-in backends kept out of the quick matrix (CI's gates) until they pass their validation:
+#: name -> (the class, why).  ``sphbench backends`` lists them, the default and full matrices
+#: and the stability study run them, ``--backend NAME`` / ``--backends NAME`` runs them, the
+#: conformance kit checks them.
 EXPERIMENTAL = {
     "isph-ppe": ("sphbench.solvers.isph_ppe.backend:ISPHPPE",
-                 "projection ISPH (issue 17): runs the cases, misses its accuracy targets (docs/projection_backend.md)"),
+                 "projection ISPH (issue 17): meets the tank's and the dam break's accuracy targets, fails the "
+                 "tank's surface-drift gate and the drop's pressure-jump gate (docs/projection_backend.md)"),
 }
 
 

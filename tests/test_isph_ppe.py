@@ -49,7 +49,8 @@ def test_the_projection_never_adds_kinetic_energy(stabilisation):
     longer (in the mass norm) than v*: here for a random v* (no gravity, zero surface values, so
     that only the projection acts)."""
     scene = _scene(10, ["physics.gravity=0"], {"pressure_stabilisation": stabilisation,
-                                               "surface_pressure": "zero", "linear_solver": "direct"
+                                               "surface_pressure": "zero", "time_step": "case",
+                                               "linear_solver": "direct"
                                                if stabilisation > 0 else "cg", "max_solver_iterations": 20000})
     r = _Run(scene, ISPHPPE().resolved_options(scene))
     rng = np.random.default_rng(7)
@@ -157,14 +158,18 @@ def test_a_column_without_free_surface_keeps_a_reference_pressure():
     assert np.all(np.isfinite(out.frames["p"][-1][fluid]))
 
 
-def test_the_experimental_backend_is_listed_but_not_in_the_default_matrix():
+def test_the_experimental_backend_is_in_the_default_matrix_but_not_the_quick_one():
     from sphbench.matrix import expand
     from sphbench.solvers import registry
 
     assert registry.get("isph-ppe").name == "isph-ppe"
     assert "isph-ppe" in registry.experimental()
     points, _ = expand(["dam_break"], None, "default")
-    assert "isph-ppe" not in {p.backend for p in points}
+    assert "isph-ppe" in {p.backend for p in points}
+    quick, _ = expand(["dam_break"], None, "quick")
+    assert "isph-ppe" not in {p.backend for p in quick}
+    stefan, skipped = expand(["stefan"], None, "default")
+    assert "isph-ppe" not in {p.backend for p in stefan} and "isph-ppe" in {s.backend for s in skipped}
     asked, _ = expand(["dam_break"], ["isph-ppe"], "default")
     assert {p.backend for p in asked} == {"isph-ppe"}
 
@@ -191,3 +196,23 @@ def test_deeper_wall_layers_are_dummies_of_the_first_layer():
     left = deep[(pos[deep, 0] < 0) & (pos[deep, 1] > 4 * d)]
     assert np.allclose(pos[partner[left], 1], pos[left, 1])
     assert np.allclose(normal[left], [1.0, 0.0])
+
+
+def test_the_limits_time_step_lands_on_the_output_times_within_its_limits():
+    """time_step = "limits": each step no longer than the advective limit at the speed it starts
+    from and the body-force limit, equal steps within an output interval that end on it; with
+    "case" every step is the case's dt."""
+    case = load_case("dam_break", ["time.end=0.06", "time.output_interval=0.02"])
+    scene = build_scene(case.runs({"resolution": 10})[0], {"time_step": "limits"})
+    out = ISPHPPE().run(scene)
+    dt = out.diagnostics["dt"]
+    assert np.allclose(out.frame_times, [0.0, 0.02, 0.04, 0.06], rtol=0, atol=1e-12)
+    assert abs(dt.sum() - 0.06) < 1e-12 and np.allclose(np.cumsum(dt)[-1], out.step_times[-1])
+    hk = out.info["kernel_scale_m"]
+    speed_in = np.concatenate(([0.0], out.diagnostics["max_speed"][:-1]))
+    assert np.all(speed_in * dt <= 0.25 * hk * (1 + 1e-9))
+    assert np.all(dt <= 0.05 * np.sqrt(hk / 9.81) * (1 + 1e-9))
+    assert out.info["dt_criteria_broken"] == "none" and dt.min() < dt.max()
+    scene = build_scene(case.runs({"resolution": 10})[0], {"time_step": "case"})
+    fixed = ISPHPPE().run(scene).diagnostics["dt"]
+    assert np.allclose(fixed, scene.numerics["dt"], rtol=1e-9, atol=0)

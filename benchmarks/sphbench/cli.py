@@ -71,8 +71,10 @@ def cmd_run(args) -> int:
               + (f" ({res.message})" if res.message else ""))
         print(f"  wall time {res.wall_time_s:.1f} s, {info.get('steps', 0)} steps, "
               f"{res.dataset.sizes['particle']} particles, "
-              f"{info.get('particle_steps_per_s', float('nan')):.3g} particle-steps/s, "
-              f"{info.get('mean_correction_iterations', float('nan')):.2f} correction iterations/step")
+              f"{info.get('particle_steps_per_s', float('nan')):.3g} particle-steps/s"
+              + "".join(f", {info[key]:.2f} {what}/step" for key, what in
+                        (("mean_correction_iterations", "correction iterations"),
+                         ("mean_pressure_iterations", "pressure solver iterations")) if key in info))
         profile = phase_profile(info)
         if profile:
             print(f"  phases: {profile}" + (f"; compilation {info['compile_time_s']:.1f} s (not in the wall time)"

@@ -87,7 +87,10 @@ def expand(cases: list[str | Case] | None = None, backends: list | None = None, 
     backend), and the (case, backend) pairs skipped with their reason.  ``overrides``
     (SECTION.KEY=VALUE) apply to every case."""
     loaded = [c if isinstance(c, Case) else load_case(c, overrides) for c in (cases or case_names())]
-    entries = list(backends) if backends else list(registry.available())
+    # the experimental built-ins join every matrix but the quick one (CI), so that the report
+    # shows them beside the others, gates and all, without CI gating on them
+    entries = list(backends) if backends else list(registry.available()) + (
+        [] if level == "quick" else [name for name in registry.experimental() if name not in registry.available()])
     resolved = []
     for entry in entries:
         try:

@@ -139,13 +139,16 @@ def run_study(cases: list[str] | None = None, backends: list[str] | None = None,
             study = study_runs(case, st.factors)
             if not study:
                 continue
-            for entry in backends or list(registry.available()):
+            for entry in backends or list(registry.available()) + list(registry.experimental()):
                 backend = _backend(entry)
                 if set(case.raw["physics"]["modules"]) - set(backend.supports):
                     continue            # the backend lacks a module the case needs: not in its study
                 if st.backends is not None and backend.name not in st.backends:
                     continue
-                if not getattr(backend, "follows_case_dt", True):
+                follows = getattr(backend, "follows_case_dt", True)
+                if callable(follows):   # it depends on the backend's options in the case (and the variant)
+                    follows = follows(dict(case.raw.get("backend", {}).get(backend.name, {})))
+                if not follows:
                     continue            # its dt is its own: a dt sweep would run the same thing over
                 points += _sweep(st, backend, study, runs_dir, progress, stream, is_complete, run_one)
     return points

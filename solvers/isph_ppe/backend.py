@@ -78,6 +78,7 @@ CHOICES = {
     "pressure_source": SOURCES,
     "kernel_gradient": tuple(GRADIENTS),
     "linear_solver": SOLVERS,
+    "time_step": ("limits", "case"),
 }
 
 _STATUS_TEXT = {STATUS_NONFINITE: "non-finite position or velocity",
@@ -141,7 +142,17 @@ class ISPHPPE(Backend):
         "solver_tolerance": (1e-8, "relative residual of the iterative solves (> 0)"),
         "max_solver_iterations": (1000, "iteration cap of the iterative solves (>= 1)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
+        "time_step": ("case", "'limits' (the explicit part's advective, viscous, body-force and capillary limits "
+                      "at the last step's speed, no sound speed: the issue's rule) or 'case' (the case's numerics.dt, "
+                      "which the seed's correction needs; what the stability study's dt sweep scales)"),
+        "cfl_number": (0.25, "'limits': the advective limit dt <= cfl_number h_k / |v|max (> 0)"),
+        "force_number": (0.05, "'limits': the body-force limit dt <= force_number sqrt(h_k / |g|) (> 0)"),
     }
+
+    def follows_case_dt(self, options: dict) -> bool:
+        """Whether the case's numerics.dt sets this backend's step: with ``time_step = "case"``
+        only (the stability study's dt sweep runs it that way, ``benchmarks/cases/dam_break.toml``)."""
+        return resolve_options(self, options)["time_step"] == "case"
 
     def resolved_options(self, scene: Scene) -> dict:
         opts = resolve_options(self, scene.backend_options)
@@ -153,7 +164,8 @@ class ISPHPPE(Backend):
             raise BackendOptionError("backend option linear_solver = 'amg' needs pyamg, which is not installed "
                                      "(pip install pyamg); or use 'cg' or 'direct'")
         for key, lo, strict in (("density_relaxation", 0.0, True), ("kernel_scale", 0.0, False), ("pressure_stabilisation", 0.0, False), ("particle_shifting", 0.0, False),
-                                ("solver_tolerance", 0.0, True), ("neighbour_skin", 0.0, True)):
+                                ("solver_tolerance", 0.0, True), ("neighbour_skin", 0.0, True),
+                                ("cfl_number", 0.0, True), ("force_number", 0.0, True)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
                     or not (v > lo if strict else v >= lo):
@@ -169,10 +181,19 @@ class ISPHPPE(Backend):
             if missing:
                 raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
                                          f"{', '.join(missing)} (materials.toml key surface_tension)")
-        if "dt" not in scene.numerics:
-            raise BackendOptionError(f"backend '{self.name}' takes the case's time step: case '{scene.case}' "
-                                     "gives no numerics.dt")
+        if opts["time_step"] == "case" and "dt" not in scene.numerics:
+            raise BackendOptionError(f"backend option time_step = 'case' takes the case's time step: case "
+                                     f"'{scene.case}' gives no numerics.dt")
         return opts
+
+    def estimated_steps(self, scene: Scene) -> int:
+        """With the limits' step, the case's dt when it gives one (a guess: the flow's speed decides
+        the advective limit), else the body-force limit's count."""
+        if "dt" in scene.numerics:
+            return super().estimated_steps(scene)
+        g = math.hypot(*scene.gravity) if "gravity" in scene.physics else 0.0
+        hk = float(resolve_options(self, scene.backend_options)["kernel_scale"] or 0) * scene.spacing or scene.hk
+        return max(int(math.ceil(scene.end_time / (0.25 * math.sqrt(hk / g)))) if g > 0 else 100, 1)
 
     def compiled_parts(self, scene: Scene) -> frozenset[str]:
         return frozenset({"isph-ppe:capillary" if "surface_tension" in scene.physics else "isph-ppe:flow"})
@@ -337,7 +358,11 @@ class _Run:
         self.d = d
         # the kernel scale: the case's (h_k = h, support 2 h_k), or the option's multiple of d
         self.hk = hk = scene.hk if opts["kernel_scale"] == 0 else float(opts["kernel_scale"]) * d
-        self.dt = float(num["dt"])
+        self.case_dt = float(num["dt"]) if "dt" in num else None
+        self.limits_step = opts["time_step"] == "limits"
+        self.cfl = float(opts["cfl_number"])
+        self.force_number = float(opts["force_number"])
+        self.dt = self.case_dt      # each step's, set before it by run() (next_dt); the first one's below
         self.skin = float(opts["neighbour_skin"]) * d
         self.threshold = float(num.get("surface_threshold", 0.15)) * d
         self.ramp = float(num.get("gravity_ramp_time", 0.0))
@@ -373,6 +398,9 @@ class _Run:
         self.cap = capillary_work(self.tension, n, self.gamma, mode=MODE_SURFACE_ENERGY, threshold=self.threshold,
                                   fit_radius=8.0 * d, smoothing=1, balance=False, chain_ends=END_NEUTRAL,
                                   support_normal=False)
+        self.capillary_limit = (min(capillary_dt_limit(r, g_, hk) for r, g_ in
+                                    set(zip(self.rho0[self.kind == FLUID].tolist(), self.gamma[self.kind == FLUID].tolist())))
+                                if self.tension and np.any(self.kind == FLUID) else math.inf)
         self.grad_mode = GRADIENTS[opts["kernel_gradient"]]
         self.composite = opts["laplacian"] == "composite"
         self.hydrostatic_surface = opts["surface_pressure"] == "hydrostatic"
@@ -411,12 +439,17 @@ class _Run:
         fluid_mats = sorted({int(m) for m, k in zip(mat, self.kind) if k == FLUID})
         self.wall_density = float(scene.materials[fluid_mats[0]].density) if fluid_mats else 1000.0
         self.clock = PhaseClock()
+        if self.limits_step:
+            fl = self.kind == FLUID
+            v0 = float(np.sqrt(np.max(np.sum(self.vel[fl] ** 2, axis=1)))) if np.any(fl) else 0.0
+            self.dt = min(min(self.dt_limits(v0).values()), float(scene.end_time) or math.inf)
 
     # ------------------------------------------------------------------ the step
-    def step(self, k: int):
-        """One step from t = k dt: (status, rebuilt, iterations, converged, solve seconds, ke, vmax, shift)."""
+    def step(self, t: float):
+        """One step of length ``self.dt`` from time t: (status, rebuilt, iterations, converged,
+        solve seconds, ke, vmax, shift)."""
         dt, hk = self.dt, self.hk
-        gf = gravity_factor(k * dt, self.ramp)
+        gf = gravity_factor(t, self.ramp)
         clock = self.clock
         with clock.phase("neighbour_search"):
             status, rebuilt, self.nl = refresh(self.nl, self.pos, self.kind, self.skin, self.bounds)
@@ -737,6 +770,29 @@ class _Run:
         n = self.normal[surf]
         return -self.rho0[surf] * 0.5 * self.d * gf * (n[:, 0] * self.g[0] + n[:, 1] * self.g[1])
 
+    def dt_limits(self, vmax: float) -> dict:
+        """The explicit part's time-step limits [s] at the largest fluid speed ``vmax``: advective
+        (``cfl_number`` h_k / vmax), viscous (forward Euler, VISCOUS_EULER_LIMIT h_k^2 / nu), body
+        force (``force_number`` sqrt(h_k / |g|)) and capillary (``common.surface_tension``); no sound speed."""
+        hk = self.hk
+        g = math.hypot(*self.g)
+        limits = {"cfl": self.cfl * hk / vmax if vmax > 0 else math.inf,
+                  "viscous": VISCOUS_EULER_LIMIT * hk * hk / self.nu_max if self.nu_max > 0 else math.inf,
+                  "force": self.force_number * math.sqrt(hk / g) if g > 0 else math.inf}
+        if self.tension:
+            limits["capillary"] = self.capillary_limit
+        return limits
+
+    def next_dt(self, remaining: float, vmax: float) -> float:
+        """The next step's length with ``time_step = "limits"``: the smallest of ``dt_limits``,
+        shortened so that equal steps land on the next output time, ``remaining`` seconds away
+        (with ``"case"`` every step is the case's dt, the frames at the nearest whole step)."""
+        cap = min(self.dt_limits(vmax).values())
+        if not math.isfinite(cap):
+            cap = remaining
+        n = max(1, math.ceil(remaining / cap - 1e-6))
+        return remaining / n
+
     # ------------------------------------------------------------------ frames
     def frame_fields(self):
         status, _, self.nl = refresh(self.nl, self.pos, self.kind, self.skin, self.bounds)
@@ -755,7 +811,7 @@ class _Run:
             fit_frame_curvature(self.pos, self.kind, nl, self.hk, self.cap)
 
     def run(self, name: str, progress) -> RunOutput:
-        scene, dt = self.scene, self.dt
+        scene = self.scene
         inv = self.inv
         frame_vars = (("x", "y", "u", "v", "p", "rho") + (("is_surface",) if self.surface_on else ())
                       + (("curvature",) if self.tension else ()))
@@ -776,14 +832,17 @@ class _Run:
             if self.tension:
                 frames["curvature"].append(self.cap.kappa[inv].copy())
 
-        out_steps = sorted({int(round(float(x) / dt)) for x in scene.output_times})
-        steps_total = out_steps[-1]
-        log = {key: np.zeros(steps_total + 1) for key in ("time", "dt", "iterations", "converged", "solve_time",
-                                                           "kinetic_energy", "max_speed", "shift_max")}
+        out_times = sorted({float(x) for x in scene.output_times})
+        log: dict[str, list] = {key: [] for key in ("time", "dt", "iterations", "converged", "solve_time",
+                                                     "kinetic_energy", "max_speed", "shift_max")}
+        fluid0 = self.kind == FLUID
+        vmax = float(np.sqrt(np.max(np.sum(self.vel[fluid0] ** 2, axis=1)))) if np.any(fluid0) else 0.0
         # compile (or load from numba's cache) before the clock starts: one step on copies, undone
         with self.clock.phase("compilation"):
             saved = (self.pos.copy(), self.vel.copy())
-            self.step(0)
+            if self.limits_step:
+                self.dt = self.next_dt(next((x for x in out_times if x > 0.0), scene.end_time) or 1.0, vmax)
+            self.step(0.0)
             self.frame_fields()
             self.pos[:], self.vel[:] = saved
             self.p[:] = 0.0
@@ -795,29 +854,33 @@ class _Run:
         clock = self.clock
         wall0 = time.perf_counter()
         with clock.phase("output"):
-            if out_steps[0] == 0:
+            if out_times[0] <= 0.0:
                 take_frame(0.0)
-                out_steps = out_steps[1:]
+                out_times = out_times[1:]
         budget = EnergyBudget(self.pos, self.vel, self.mass, self.kind == FLUID, self.g, self.tension)
         k = 0
+        t = 0.0
         rebuilds = 0
         status = STATUS_OK
         stop = None
         energy_broken = False
-        for k_out in out_steps:
-            while k < k_out and status == STATUS_OK:
-                status, rebuilt, its, ok, solve_s, ke, vmax, shift = self.step(k)
+        for t_out in out_times:
+            # steps of equal length within each output interval: the case's dt, or (time_step =
+            # "limits") the explicit part's limits at the last step's speed
+            k_out = round(t_out / self.case_dt) if not self.limits_step else None
+            while (t < t_out if k_out is None else k < k_out) and status == STATUS_OK:
+                self.dt = dt = self.next_dt(t_out - t, vmax) if k_out is None else self.case_dt
+                status, rebuilt, its, ok, solve_s, ke, vmax, shift = self.step(t)
                 rebuilds += rebuilt
-                log["time"][k] = (k + 1) * dt
-                log["dt"][k] = dt
-                log["iterations"][k] = its
-                log["converged"][k] = 1.0 if ok else 0.0
-                log["solve_time"][k] = solve_s
-                log["kinetic_energy"][k] = ke
-                log["max_speed"][k] = vmax
-                log["shift_max"][k] = shift
+                if k_out is not None:
+                    t = (k + 1) * dt
+                else:
+                    t = t_out if dt >= t_out - t - 1e-9 * dt else t + dt
+                for key, val in (("time", t), ("dt", dt), ("iterations", its), ("converged", 1.0 if ok else 0.0),
+                                 ("solve_time", solve_s), ("kinetic_energy", ke), ("max_speed", vmax),
+                                 ("shift_max", shift)):
+                    log[key].append(val)
                 k += 1
-            t = k * dt
             if status != STATUS_OK:
                 break
             with clock.phase("output"):
@@ -830,33 +893,38 @@ class _Run:
             if stop is not None:
                 break
         wall_time = time.perf_counter() - wall0
+        log = {key: np.array(val, dtype=np.float64) for key, val in log.items()}
         out = _output(frame_times, frames, log, k)
         out.info.update(self._info(k, log, rebuilds, wall_time))
         if status != STATUS_OK:
             criterion = _CRITERIA[status]
             count = offending_particles(criterion, self.pos, self.vel, self.kind == FLUID, scene.bounds)
             raise SimulationBlowUp(
-                f"{name}: {_STATUS_TEXT[status]} at t = {k * dt:.6g} s (step {k})"
+                f"{name}: {_STATUS_TEXT[status]} at t = {t:.6g} s (step {k})"
                 + (f"; {count} fluid particles" if count is not None else ""),
-                partial=out, time=k * dt, criterion=criterion, step=k, particles=count)
+                partial=out, time=t, criterion=criterion, step=k, particles=count)
         if energy_broken:
-            raise budget.blow_up(name, self.pos, self.vel, k * dt, k, out)
+            raise budget.blow_up(name, self.pos, self.vel, t, k, out)
         if stop is not None:
             raise stop.with_partial(out)
         return out
 
     def _info(self, k, log, rebuilds, wall_time) -> dict:
-        hk, dt = self.hk, self.dt
+        hk = self.hk
         n = self.n
         nfluid = int(np.count_nonzero(self.kind == FLUID))
+        dts = log["dt"][:k]
+        dt = float(dts.max()) if k else (self.dt or 0.0)
         vmax_run = float(log["max_speed"][:k].max()) if k else 0.0
-        g = math.hypot(*self.g)
-        limits = {"cfl": 0.25 * hk / vmax_run if vmax_run > 0 else math.inf,
-                  "viscous": VISCOUS_EULER_LIMIT * hk * hk / self.nu_max if self.nu_max > 0 else math.inf,
-                  "force": 0.25 * math.sqrt(hk / g) if g > 0 else math.inf}
-        if self.tension:
-            limits["capillary"] = min(capillary_dt_limit(r, g_, hk)
-                                      for r, g_ in set(zip(self.rho0.tolist(), self.gamma.tolist())))
+        # each step against the limits at the speed it started from (the last step's): a broken
+        # criterion is a step longer than its limit; the CFL number is also given at the end speed
+        speed_in = np.concatenate(([0.0], log["max_speed"][: max(k - 1, 0)])) if k else np.zeros(0)
+        limits = self.dt_limits(0.0)
+        cfl_in = float(np.max(speed_in * dts) / hk) if k else 0.0
+        broken = [f"{key} ({val:.3g} s)" for key, val in limits.items() if key != "cfl" and val < dt * (1 - 1e-9)]
+        if cfl_in > self.cfl * (1 + 1e-9):
+            broken.insert(0, f"cfl (CFL number {cfl_in:.3g} > {self.cfl:g})")
+        limits["cfl"] = self.cfl * hk / vmax_run if vmax_run > 0 else math.inf
         return {
             "steps": k,
             "solver_wall_time_s": wall_time,
@@ -874,10 +942,13 @@ class _Run:
             "viscous_number": dt * self.nu_max / hk ** 2,
             "artificial_viscosity_m2_s": 0.0,
             "artificial_to_physical_viscosity": 0.0,
-            "max_cfl_number": vmax_run * dt / hk,
-            "binding_dt_criterion": min(limits, key=limits.get),
-            "dt_criteria_broken": ", ".join(f"{key} ({val:.3g} s)" for key, val in limits.items() if val < dt)
-                                  or "none",
+            "max_cfl_number": float(np.max(log["max_speed"][:k] * dts) / hk) if k else 0.0,
+            "time_step_rule": self.opts["time_step"],
+            "mean_dt_s": float(dts.mean()) if k else float("nan"),
+            "min_dt_s": float(dts.min()) if k else float("nan"),
+            "max_dt_s": dt,
+            "binding_dt_criterion": min(limits, key=limits.get) if self.limits_step else "case",
+            "dt_criteria_broken": ", ".join(broken) or "none",
             **{f"dt_limit_{key}_s": val for key, val in limits.items()},
             **self.clock.info(wall_time),
             **{f"option_{key}": val for key, val in self.opts.items()},

@@ -203,15 +203,15 @@ def test_the_limits_time_step_lands_on_the_output_times_within_its_limits():
     from and the body-force limit, equal steps within an output interval that end on it; with
     "case" every step is the case's dt."""
     case = load_case("dam_break", ["time.end=0.06", "time.output_interval=0.02"])
-    scene = build_scene(case.runs({"resolution": 10})[0], {"time_step": "limits"})
+    scene = build_scene(case.runs({"resolution": 10})[0])
     out = ISPHPPE().run(scene)
     dt = out.diagnostics["dt"]
     assert np.allclose(out.frame_times, [0.0, 0.02, 0.04, 0.06], rtol=0, atol=1e-12)
     assert abs(dt.sum() - 0.06) < 1e-12 and np.allclose(np.cumsum(dt)[-1], out.step_times[-1])
     hk = out.info["kernel_scale_m"]
-    speed_in = np.concatenate(([0.0], out.diagnostics["max_speed"][:-1]))
+    speed_in = np.concatenate(([0.0], out.diagnostics["max_speed"][:-1]))   # walls: speeds relative to them
     assert np.all(speed_in * dt <= 0.25 * hk * (1 + 1e-9))
-    assert np.all(dt <= 0.05 * np.sqrt(hk / 9.81) * (1 + 1e-9))
+    assert np.all(dt <= ISPHPPE.options["force_number"][0] * np.sqrt(hk / 9.81) * (1 + 1e-9))
     assert out.info["dt_criteria_broken"] == "none" and dt.min() < dt.max()
     scene = build_scene(case.runs({"resolution": 10})[0], {"time_step": "case"})
     fixed = ISPHPPE().run(scene).diagnostics["dt"]

@@ -31,9 +31,11 @@ would compress wets, and the step's solve is repeated until the split holds (at 
 
 No artificial viscosity, no density diffusion, no wall contact force and no position clamp:
 what holds the fluid off the walls is the projection (``wall_crossings`` in the metrics counts
-the particles that cross).  The time step is the case's ``numerics.dt`` (it comes from advective
-scales in every case; no sound speed); the run's info lists the advective, viscous, force and
-capillary limits beside it.
+the particles that cross).  The time step (``time_step = "limits"``) is the smallest of the
+explicit part's limits (``_Run.dt_limits``: advective ``cfl_number`` h_k / |v|max at the last
+step's speed, viscous, body force ``force_number`` sqrt(h_k / |g|), capillary; no sound speed),
+equal steps landing on each output time; ``"case"`` takes the case's ``numerics.dt`` (the seed's
+correction needs it; the stability study's dt sweep scales it).
 """
 from __future__ import annotations
 
@@ -142,11 +144,12 @@ class ISPHPPE(Backend):
         "solver_tolerance": (1e-8, "relative residual of the iterative solves (> 0)"),
         "max_solver_iterations": (1000, "iteration cap of the iterative solves (>= 1)"),
         "neighbour_skin": (0.5, "Verlet skin in particle spacings (> 0)"),
-        "time_step": ("case", "'limits' (the explicit part's advective, viscous, body-force and capillary limits "
+        "time_step": ("limits", "'limits' (the explicit part's advective, viscous, body-force and capillary limits "
                       "at the last step's speed, no sound speed: the issue's rule) or 'case' (the case's numerics.dt, "
                       "which the seed's correction needs; what the stability study's dt sweep scales)"),
         "cfl_number": (0.25, "'limits': the advective limit dt <= cfl_number h_k / |v|max (> 0)"),
-        "force_number": (0.05, "'limits': the body-force limit dt <= force_number sqrt(h_k / |g|) (> 0)"),
+        "force_number": (0.025, "'limits': the body-force limit dt <= force_number sqrt(h_k / |g|) (> 0; chosen "
+                         "on the hydrostatic tank, where it binds: docs/projection_backend.md)"),
     }
 
     def follows_case_dt(self, options: dict) -> bool:
@@ -439,10 +442,9 @@ class _Run:
         fluid_mats = sorted({int(m) for m, k in zip(mat, self.kind) if k == FLUID})
         self.wall_density = float(scene.materials[fluid_mats[0]].density) if fluid_mats else 1000.0
         self.clock = PhaseClock()
+        self.has_walls = bool(np.any(self.kind != FLUID))
         if self.limits_step:
-            fl = self.kind == FLUID
-            v0 = float(np.sqrt(np.max(np.sum(self.vel[fl] ** 2, axis=1)))) if np.any(fl) else 0.0
-            self.dt = min(min(self.dt_limits(v0).values()), float(scene.end_time) or math.inf)
+            self.dt = min(min(self.dt_limits(self.advective_speed()).values()), float(scene.end_time) or math.inf)
 
     # ------------------------------------------------------------------ the step
     def step(self, t: float):
@@ -770,6 +772,20 @@ class _Run:
         n = self.normal[surf]
         return -self.rho0[surf] * 0.5 * self.d * gf * (n[:, 0] * self.g[0] + n[:, 1] * self.g[1])
 
+    def advective_speed(self) -> float:
+        """The speed the advective limit takes [m/s]: the largest fluid speed relative to the
+        walls (at rest), or, in a scene without walls, to the fluid's centre of mass (a
+        Lagrangian step depends on relative motion only, so that a patch carried along takes
+        the same steps as at rest)."""
+        fl = self.kind == FLUID
+        if not np.any(fl):
+            return 0.0
+        v = self.vel[fl]
+        if not self.has_walls:
+            m = self.mass[fl]
+            v = v - (m[:, None] * v).sum(axis=0) / m.sum()
+        return float(np.sqrt(np.max(np.sum(v * v, axis=1))))
+
     def dt_limits(self, vmax: float) -> dict:
         """The explicit part's time-step limits [s] at the largest fluid speed ``vmax``: advective
         (``cfl_number`` h_k / vmax), viscous (forward Euler, VISCOUS_EULER_LIMIT h_k^2 / nu), body
@@ -834,9 +850,8 @@ class _Run:
 
         out_times = sorted({float(x) for x in scene.output_times})
         log: dict[str, list] = {key: [] for key in ("time", "dt", "iterations", "converged", "solve_time",
-                                                     "kinetic_energy", "max_speed", "shift_max")}
-        fluid0 = self.kind == FLUID
-        vmax = float(np.sqrt(np.max(np.sum(self.vel[fluid0] ** 2, axis=1)))) if np.any(fluid0) else 0.0
+                                                     "kinetic_energy", "max_speed", "shift_max", "speed_in")}
+        vmax = self.advective_speed()
         # compile (or load from numba's cache) before the clock starts: one step on copies, undone
         with self.clock.phase("compilation"):
             saved = (self.pos.copy(), self.vel.copy())
@@ -869,7 +884,8 @@ class _Run:
             # "limits") the explicit part's limits at the last step's speed
             k_out = round(t_out / self.case_dt) if not self.limits_step else None
             while (t < t_out if k_out is None else k < k_out) and status == STATUS_OK:
-                self.dt = dt = self.next_dt(t_out - t, vmax) if k_out is None else self.case_dt
+                speed_in = self.advective_speed()
+                self.dt = dt = self.next_dt(t_out - t, speed_in) if k_out is None else self.case_dt
                 status, rebuilt, its, ok, solve_s, ke, vmax, shift = self.step(t)
                 rebuilds += rebuilt
                 if k_out is not None:
@@ -878,7 +894,7 @@ class _Run:
                     t = t_out if dt >= t_out - t - 1e-9 * dt else t + dt
                 for key, val in (("time", t), ("dt", dt), ("iterations", its), ("converged", 1.0 if ok else 0.0),
                                  ("solve_time", solve_s), ("kinetic_energy", ke), ("max_speed", vmax),
-                                 ("shift_max", shift)):
+                                 ("shift_max", shift), ("speed_in", speed_in)):
                     log[key].append(val)
                 k += 1
             if status != STATUS_OK:
@@ -916,11 +932,10 @@ class _Run:
         dts = log["dt"][:k]
         dt = float(dts.max()) if k else (self.dt or 0.0)
         vmax_run = float(log["max_speed"][:k].max()) if k else 0.0
-        # each step against the limits at the speed it started from (the last step's): a broken
+        # each step against the limits at the speed it started from (``advective_speed``): a broken
         # criterion is a step longer than its limit; the CFL number is also given at the end speed
-        speed_in = np.concatenate(([0.0], log["max_speed"][: max(k - 1, 0)])) if k else np.zeros(0)
         limits = self.dt_limits(0.0)
-        cfl_in = float(np.max(speed_in * dts) / hk) if k else 0.0
+        cfl_in = float(np.max(log["speed_in"][:k] * dts) / hk) if k else 0.0
         broken = [f"{key} ({val:.3g} s)" for key, val in limits.items() if key != "cfl" and val < dt * (1 - 1e-9)]
         if cfl_in > self.cfl * (1 + 1e-9):
             broken.insert(0, f"cfl (CFL number {cfl_in:.3g} > {self.cfl:g})")

@@ -552,6 +552,17 @@ class _Run:
             return STATUS_LEFT_DOMAIN, rebuilt, its, ok, solve_s, ke, vmax, shift
         return STATUS_OK, rebuilt, its, ok, solve_s, ke, vmax, shift
 
+    def _list_columns(self):
+        """The neighbour list's fluid and wall rows, their counts, ``local`` (particle -> its
+        column: the fluid's, then the walls'; -1 for none), the surface flags of the fluid rows,
+        their volumes and densities."""
+        fluid, walls = self.nl.fluid, self.nl.walls
+        nf, nw = fluid.shape[0], walls.shape[0]
+        local = np.full(self.n, -1, dtype=np.int64)
+        local[fluid] = np.arange(nf)
+        local[walls] = nf + np.arange(nw)
+        return fluid, walls, nf, nw, local, self.flags[fluid] != 0, self.volume[fluid], self.rho0[fluid]
+
     def _solved_walls(self, surf, wet, gx, gy):
         """The solved walls' columns: the first layer (rows of the list's walls), which of the
         columns (the fluid's, then the first layer's) are unknowns, the deeper walls that are
@@ -586,14 +597,7 @@ class _Run:
         dict kept over the passes of one step's solve."""
         cache = {} if cache is None else cache
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
-        fluid, walls = nl.fluid, nl.walls
-        nf, nw = fluid.shape[0], walls.shape[0]
-        local = np.full(self.n, -1, dtype=np.int64)
-        local[fluid] = np.arange(nf)
-        local[walls] = nf + np.arange(nw)
-        surf = self.flags[fluid] != 0
-        vol = self.volume[fluid]
-        rho0 = self.rho0[fluid]
+        fluid, walls, nf, nw, local, surf, vol, rho0 = self._list_columns()
         gx, gy = gf * self.g[0], gf * self.g[1]
         first, candidate, dummies, partners, dummy_offset = self._solved_walls(surf, wet, gx, gy)
         unknown = np.flatnonzero(candidate)
@@ -659,14 +663,7 @@ class _Run:
         p_w = E p_f + c (Adami et al. 2012) of the fluid's.  Either way G and L act on
         T p_cols + offset.  Sparse products: G T (twice with the normal constraint), G'' W G, L T."""
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
-        fluid, walls = nl.fluid, nl.walls
-        nf, nw = fluid.shape[0], walls.shape[0]
-        local = np.full(self.n, -1, dtype=np.int64)
-        local[fluid] = np.arange(nf)
-        local[walls] = nf + np.arange(nw)
-        surf = self.flags[fluid] != 0
-        vol = self.volume[fluid]
-        rho0 = self.rho0[fluid]
+        fluid, walls, nf, nw, local, surf, vol, rho0 = self._list_columns()
         g2 = self._gradient(local, self.zero_normal)
         # the constraints D = -V^-1 G'' M: with wall_constraint = "normal" the walls' rows see the
         # normal velocity only (G'' != G at the walls' columns, and K is not symmetric)

@@ -441,31 +441,28 @@ def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr
                     wx = weight[r] * at_val[e1, 0]
                     wy = weight[r] * at_val[e1, 1]
                     for e2 in range(a_ptr[r], a_ptr[r + 1]):
-                        c2 = a_idx[e2]
-                        v = wx * a_val[e2, 0] + wy * a_val[e2, 1]
-                        s = slot[c2]
-                        if s < indptr[c]:
-                            slot[c2] = q
-                            indices[q] = c2
-                            data[q] = v
-                            q += 1
-                        else:
-                            data[s] += v
+                        q = _accumulate(a_idx[e2], wx * a_val[e2, 0] + wy * a_val[e2, 1], slot, indices, data, q,
+                                        indptr[c])
             if stabilisation != 0.0:
                 for o in range(own_ptr[c], own_ptr[c + 1]):
                     r = own_rows[o]
                     for e2 in range(l_ptr[r], l_ptr[r + 1]):
-                        c2 = l_idx[e2]
-                        v = stabilisation * l_val[e2, 0]
-                        s = slot[c2]
-                        if s < indptr[c]:
-                            slot[c2] = q
-                            indices[q] = c2
-                            data[q] = v
-                            q += 1
-                        else:
-                            data[s] += v
+                        q = _accumulate(l_idx[e2], stabilisation * l_val[e2, 0], slot, indices, data, q, indptr[c])
     return indptr, indices, data
+
+
+@njit(cache=True, inline="always")
+def _accumulate(c2, v, slot, indices, data, q, row_start):
+    """Add v to the entry of column c2 in the row being made (from ``row_start``; ``slot`` holds
+    each column's place, a place before the row meaning none yet); returns the row's next place."""
+    s = slot[c2]
+    if s < row_start:
+        slot[c2] = q
+        indices[q] = c2
+        data[q] = v
+        return q + 1
+    data[s] += v
+    return q
 
 
 @njit(cache=True)

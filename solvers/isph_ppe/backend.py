@@ -194,9 +194,11 @@ class ISPHPPE(Backend):
         the advective limit), else the body-force limit's count."""
         if "dt" in scene.numerics:
             return super().estimated_steps(scene)
+        opts = resolve_options(self, scene.backend_options)
         g = math.hypot(*scene.gravity) if "gravity" in scene.physics else 0.0
-        hk = float(resolve_options(self, scene.backend_options)["kernel_scale"] or 0) * scene.spacing or scene.hk
-        return max(int(math.ceil(scene.end_time / (0.25 * math.sqrt(hk / g)))) if g > 0 else 100, 1)
+        hk = float(opts["kernel_scale"] or 0) * scene.spacing or scene.hk
+        return max(int(math.ceil(scene.end_time / (float(opts["force_number"]) * math.sqrt(hk / g))))
+                   if g > 0 else 100, 1)
 
     def compiled_parts(self, scene: Scene) -> frozenset[str]:
         return frozenset({"isph-ppe:capillary" if "surface_tension" in scene.physics else "isph-ppe:flow"})
@@ -523,7 +525,6 @@ class _Run:
         self.wet[walls] = wet
         self.unsettled += 0 if settled else 1
         with clock.phase("update"):
-            nf = fluid.shape[0]
             self.p[:] = 0.0
             self.p[fluid] = pc[:nf]
             self.p[walls] = pc[nf:]

@@ -55,8 +55,8 @@ class PressureSolver:
             x = spla.splu(k.tocsc(), permc_spec="COLAMD").solve(b)
             return x, 1, bool(np.all(np.isfinite(x)))
         if self.kind == "cg" and symmetric:
-            x, its, ok = conjugate_gradients(k.indptr.astype(np.int64), k.indices.astype(np.int64),
-                                             k.data, b, np.ascontiguousarray(x0, dtype=np.float64), self.tol,
+            x, its, ok = conjugate_gradients(k.indptr, k.indices, k.data, b,
+                                             np.ascontiguousarray(x0, dtype=np.float64), self.tol,
                                              self.max_iterations)
             return x, int(its), bool(ok)
         if self.kind == "amg":
@@ -94,11 +94,15 @@ def conjugate_gradients(indptr, indices, data, b, x0, tol, max_iterations):
     Jacobi preconditioner, from x0, until ||b - K x|| <= tol ||b|| (scipy's ``cg`` criterion
     with atol = 0).  Returns (x, iterations, converged)."""
     m = b.shape[0]
-    inv_diag = np.ones(m)
+    diag = np.zeros(m)
     for a in range(m):
         for e in range(indptr[a], indptr[a + 1]):
-            if indices[e] == a and data[e] != 0.0:
-                inv_diag[a] = 1.0 / data[e]
+            if indices[e] == a:
+                diag[a] += data[e]          # (a row may hold its diagonal in more than one entry)
+    inv_diag = np.ones(m)
+    for a in range(m):
+        if diag[a] != 0.0:
+            inv_diag[a] = 1.0 / diag[a]
     x = x0.copy()
     r = np.empty(m)
     _product(indptr, indices, data, x, r)

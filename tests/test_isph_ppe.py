@@ -216,3 +216,26 @@ def test_the_limits_time_step_lands_on_the_output_times_within_its_limits():
     scene = build_scene(case.runs({"resolution": 10})[0], {"time_step": "case"})
     fixed = ISPHPPE().run(scene).diagnostics["dt"]
     assert np.allclose(fixed, scene.numerics["dt"], rtol=1e-9, atol=0)
+
+
+def test_a_drop_at_the_laplace_pressure_is_held_by_its_first_projection():
+    """capillary_pressure = 'laplace': a circular drop at rest (a lattice disc, R0 = 20 d) is a
+    near-equilibrium of one step: its interior pressure is gamma / R0 (Young-Laplace,
+    reference_data.laplace_drop) within 5 %, and it barely moves (below 1 % of the capillary
+    speed sqrt(gamma / (rho R0))).  The default surface-energy force on the same disc gives an
+    interior pressure of -0.48 gamma / R0 and 0.025 m/s after one step (docs/projection_backend.md)."""
+    from sphbench.reference_data.laplace_drop import pressure_jump
+
+    case = load_case("drop_at_rest", [])
+    scene = build_scene(case.runs({"resolution": 20})[0], {"capillary_pressure": "laplace"})
+    r = _Run(scene, ISPHPPE().resolved_options(scene))
+    r.dt = 1.0e-4
+    assert r.step(0.0)[0] == 0
+    fl = r.kind == FLUID
+    radius = np.sqrt(np.count_nonzero(fl) * r.d ** 2 / np.pi)
+    gamma, rho = float(r.gamma[fl][0]), float(r.rho0[fl][0])
+    centre = r.pos[fl].mean(axis=0)
+    inner = np.hypot(*(r.pos[fl] - centre).T) < 0.5 * radius
+    jump = pressure_jump(gamma, radius)
+    assert abs(r.p[fl][inner].mean() / jump - 1.0) < 0.05
+    assert np.hypot(*r.vel[fl].T).max() < 0.01 * np.sqrt(gamma / (rho * radius))

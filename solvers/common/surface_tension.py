@@ -383,12 +383,20 @@ def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work
 def surface_curvature_field(pos, kind, rows, start, index, hk, threshold, fit_radius, smoothing,
                             flags, normal, kappa, fit_status, length):
     """The whole surface-tension geometry of one step: the surface layer and its
-    normals (from the solver's neighbour list), then the curvature fit over the
-    surface particles alone, within ``fit_radius`` (which may exceed the kernel
-    support: a list of surface-surface pairs is built for it), then
-    ``smoothing`` passes of kernel averaging.  Fills ``flags``, ``normal``,
-    ``kappa``, ``fit_status`` and ``length`` for every row (``rows``: the fluid rows)."""
+    normals (from the solver's neighbour list), then :func:`layer_curvature` on it.
+    Fills ``flags``, ``normal``, ``kappa``, ``fit_status`` and ``length`` for every row
+    (``rows``: the fluid rows)."""
     surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal)
+    layer_curvature(pos, flags, normal, hk, fit_radius, smoothing, kappa, fit_status, length)
+
+
+@njit(cache=True)
+def layer_curvature(pos, flags, normal, hk, fit_radius, smoothing, kappa, fit_status, length):
+    """The curvature fit over a given layer (``flags``, its outward ``normal``) alone, within
+    ``fit_radius`` (which may exceed the kernel support: a list of the layer's own pairs is
+    built for it), then ``smoothing`` passes of kernel averaging along it: ``kappa``,
+    ``fit_status`` and ``length`` of every flagged particle (see :func:`surface_curvature`),
+    0 / -1 / 0 elsewhere."""
     idx = np.flatnonzero(flags)
     m = idx.shape[0]
     kappa[:] = 0.0
@@ -456,12 +464,9 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, rows
         acc[i, 1] = 0.0
     for a in prange(rows.shape[0]):
         i = rows[a]
-        # local Laplace pressure from the surface layer around i
-        sw = 0.0
-        sk = 0.0
-        if flags[i] == 1:
-            sw = w_m4(0.0, hk)
-            sk = sw * kappa[i]
+        pl = _local_laplace_pressure(pos, kind, flags, kappa, gamma, start, index, hk, i)
+        if pl == 0.0:
+            continue
         gx = 0.0
         gy = 0.0
         for k in range(start[i], start[i + 1]):
@@ -471,19 +476,44 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, rows
             r = math.sqrt(dx * dx + dy * dy)
             if r >= support or r == 0.0:
                 continue
-            if kind[j] == FLUID and flags[j] == 1:
-                w = w_m4(r, hk)
-                sw += w
-                sk += w * kappa[j]
             dw = dw_m4_tc(r, hk) if grad_mode == 1 else dw_m4(r, hk)
             f = mass[j] / rho[j] * dw / r
             gx += f * dx
             gy += f * dy
-        if sw <= 0.0:
-            continue
-        pl = gamma[i] * sk / sw
         acc[i, 0] = 2.0 * pl / rho[i] * gx
         acc[i, 1] = 2.0 * pl / rho[i] * gy
+
+
+@njit(cache=True, inline="always")
+def _local_laplace_pressure(pos, kind, flags, kappa, gamma, start, index, hk, i):
+    """p_l,i = gamma_i times the kernel average of the fitted curvature of the surface-layer
+    particles (``flags``) within i's support, i itself included [Pa]; 0 with none."""
+    support = 2.0 * hk
+    sw = 0.0
+    sk = 0.0
+    if flags[i] == 1:
+        sw = w_m4(0.0, hk)
+        sk = sw * kappa[i]
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        dx = pos[i, 0] - pos[j, 0]
+        dy = pos[i, 1] - pos[j, 1]
+        r = math.sqrt(dx * dx + dy * dy)
+        if r >= support or r == 0.0:
+            continue
+        if kind[j] == FLUID and flags[j] == 1:
+            w = w_m4(r, hk)
+            sw += w
+            sk += w * kappa[j]
+    return gamma[i] * sk / sw if sw > 0.0 else 0.0
+
+
+@njit(cache=True, parallel=True)
+def local_laplace_pressure(pos, kind, flags, kappa, gamma, rows, start, index, hk, out):
+    """The local Laplace pressure p_l [Pa] of :func:`kernel_gradient_acceleration` at each of
+    ``rows`` (into ``out``), from the surface layer ``flags`` and its fitted ``kappa``."""
+    for a in prange(rows.shape[0]):
+        out[a] = _local_laplace_pressure(pos, kind, flags, kappa, gamma, start, index, hk, rows[a])
 
 
 @njit(cache=True)

@@ -55,7 +55,8 @@ from ..common.particle_shifting import shift_particles
 from ..common.phase_clock import PhaseClock
 from ..common.step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, EnergyBudget, offending_particles
 from ..common.surface_tension import (END_NEUTRAL, MODE_SURFACE_ENERGY, capillary_acceleration, capillary_dt_limit,
-                                      capillary_work, fit_frame_curvature, outermost_layer)
+                                      MODE_KERNEL_GRADIENT, capillary_work, fit_frame_curvature,
+                                      local_laplace_pressure, outermost_layer)
 from ..common.viscosity import viscous_acceleration
 from ..interface import (FLUID, Backend, BackendOptionError, RunOutput, Scene, SimulationBlowUp,
                          check_supported, resolve_options, stop_requested)
@@ -81,6 +82,7 @@ CHOICES = {
     "kernel_gradient": tuple(GRADIENTS),
     "linear_solver": SOLVERS,
     "time_step": ("limits", "case"),
+    "capillary_pressure": ("surface-energy", "laplace"),
 }
 
 _STATUS_TEXT = {STATUS_NONFINITE: "non-finite position or velocity",
@@ -148,6 +150,14 @@ class ISPHPPE(Backend):
                       "at the last step's speed, no sound speed: the issue's rule) or 'case' (the case's numerics.dt, "
                       "which the seed's correction needs; what the stability study's dt sweep scales)"),
         "cfl_number": (0.25, "'limits': the advective limit dt <= cfl_number h_k / |v|max (> 0)"),
+        "capillary_pressure": ("surface-energy", "how surface tension acts: 'surface-energy' (common.surface_tension's "
+                               "surface-energy force on the outermost layer, explicit in the predictor; the Dirichlet "
+                               "rows without it) or 'laplace' (the local Laplace pressure p_l = gamma kappa, kappa fitted "
+                               "on the outermost layer, added to the Dirichlet rows' value, with the kernel-gradient "
+                               "force that cancels the push of a uniform p_l through the truncated kernels near the "
+                               "surface: a liquid at p_l is then in equilibrium in every layer)"),
+        "capillary_fit_radius": (8.0, "the curvature fit's radius in spacings: the 'laplace' pressure's and the frames' "
+                                 "curvature output's (> 0)"),
         "force_number": (0.025, "'limits': the body-force limit dt <= force_number sqrt(h_k / |g|) (> 0; chosen "
                          "on the hydrostatic tank, where it binds: docs/projection_backend.md)"),
     }
@@ -168,7 +178,8 @@ class ISPHPPE(Backend):
                                      "(pip install pyamg); or use 'cg' or 'direct'")
         for key, lo, strict in (("density_relaxation", 0.0, True), ("kernel_scale", 0.0, False), ("pressure_stabilisation", 0.0, False), ("particle_shifting", 0.0, False),
                                 ("solver_tolerance", 0.0, True), ("neighbour_skin", 0.0, True),
-                                ("cfl_number", 0.0, True), ("force_number", 0.0, True)):
+                                ("cfl_number", 0.0, True), ("force_number", 0.0, True),
+                                ("capillary_fit_radius", 0.0, True)):
             v = opts[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
                     or not (v > lo if strict else v >= lo):
@@ -400,9 +411,12 @@ class _Run:
         self.tension = "surface_tension" in scene.physics
         self.gamma = (np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
                       if self.tension else np.zeros(n))
-        self.cap = capillary_work(self.tension, n, self.gamma, mode=MODE_SURFACE_ENERGY, threshold=self.threshold,
-                                  fit_radius=8.0 * d, smoothing=1, balance=False, chain_ends=END_NEUTRAL,
-                                  support_normal=False)
+        # 'laplace': the Laplace pressure p_l on the Dirichlet rows and the kernel-gradient force
+        self.laplace_tension = self.tension and opts["capillary_pressure"] == "laplace"
+        self.cap = capillary_work(self.tension, n, self.gamma,
+                                  mode=MODE_KERNEL_GRADIENT if self.laplace_tension else MODE_SURFACE_ENERGY,
+                                  threshold=self.threshold, fit_radius=float(opts["capillary_fit_radius"]) * d,
+                                  smoothing=1, balance=False, chain_ends=END_NEUTRAL, support_normal=False)
         self.capillary_limit = (min(capillary_dt_limit(r, g_, hk) for r, g_ in
                                     set(zip(self.rho0[self.kind == FLUID].tolist(), self.gamma[self.kind == FLUID].tolist())))
                                 if self.tension and np.any(self.kind == FLUID) else math.inf)
@@ -465,7 +479,9 @@ class _Run:
         with clock.phase("surface"):
             self._flag_surface(nl)
             if self.tension:
-                capillary_acceleration(pos, kind, self.mass, self.rho0, nl, hk, 0, self.cap)
+                # the kernel-gradient force in the projection's own volumes (the push it cancels is G's)
+                capillary_acceleration(pos, kind, self.kernel_mass if self.laplace_tension else self.mass, self.rho0,
+                                       nl, hk, self.grad_mode, self.cap)
         with clock.phase("explicit_terms"):
             acc = self.acc
             acc[:, 0] = gf * self.g[0]
@@ -610,8 +626,7 @@ class _Run:
         unknown_of[nf + first] = column[nf:]
         unknown_of[nf + dummies] = column[partners]
         known = np.zeros(nf + nw)
-        if self.hydrostatic_surface:
-            known[:nf][surf] = self._surface_values(fluid, gf)
+        known[:nf][surf] = self._surface_values(fluid, gf)
         known[nf + dummies] = dummy_offset
         owner = np.concatenate((np.arange(nf), nf + first))[unknown]
         if "gradient" not in cache:
@@ -700,8 +715,7 @@ class _Run:
         g2du = g2u if g2dc is g2c else _columns(g2dc, column, m)
         # the known pressures: the surface rows' Dirichlet values (dry walls and the rest: 0)
         p_known = np.zeros(ncol)
-        if self.hydrostatic_surface:
-            p_known[:nf][surf] = self._surface_values(fluid, gf)
+        p_known[:nf][surf] = self._surface_values(fluid, gf)
         known_all = t @ p_known + offset
         source = np.zeros(m)
         if self.relax > 0.0:
@@ -763,12 +777,24 @@ class _Run:
                              shape=(2 * nf, nf + nl.walls.shape[0]))
 
     def _surface_values(self, fluid, gf):
-        """p_s = -rho0 (d / 2) n . g of the surface rows: the hydrostatic pressure half a spacing
-        inside the surface (the outermost particles sit d / 2 inside the fluid's edge), no
-        dynamic part.  Negative under an overhang, as a hanging column's is."""
+        """The surface rows' Dirichlet values [Pa]: with ``surface_pressure = "hydrostatic"``
+        -rho0 (d / 2) n . g, the hydrostatic pressure half a spacing inside the surface (the
+        outermost particles sit d / 2 inside the fluid's edge; negative under an overhang, as a
+        hanging column's is), else 0; plus, with ``capillary_pressure = "laplace"``, the
+        local Laplace pressure (``common.surface_tension.local_laplace_pressure``) of the layer
+        and curvature the step's capillary force took."""
         surf = fluid[self.flags[fluid] != 0]
-        n = self.normal[surf]
-        return -self.rho0[surf] * 0.5 * self.d * gf * (n[:, 0] * self.g[0] + n[:, 1] * self.g[1])
+        out = np.zeros(surf.shape[0])
+        if self.hydrostatic_surface:
+            n = self.normal[surf]
+            out -= self.rho0[surf] * 0.5 * self.d * gf * (n[:, 0] * self.g[0] + n[:, 1] * self.g[1])
+        if self.laplace_tension:
+            pl = np.empty(surf.shape[0])
+            nl = self.nl
+            local_laplace_pressure(self.pos, self.kind, self.cap.flags, self.cap.kappa, self.gamma, surf, nl.start,
+                                   nl.index, self.hk, pl)
+            out += pl
+        return out
 
     def advective_speed(self) -> float:
         """The speed the advective limit takes [m/s]: the largest fluid speed relative to the

@@ -86,9 +86,10 @@ def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
     assert np.abs(residual[asm.unknown]).max() < 1e-6 * np.abs(scale).max()
 
 
-@pytest.mark.parametrize("options", [{}, {"pressure_source": "combined"}, {"laplacian": "morris"}])
+@pytest.mark.parametrize("options", [{}, {"pressure_source": "combined"}, {"laplacian": "morris"},
+                                     {"wall_constraint": "normal"}])
 def test_the_compiled_system_is_the_sparse_products(options):
-    """The default walls' system composed by compiled loops on the unknowns (``_assemble_compiled``)
+    """The solved walls' system composed by compiled loops on the unknowns (``_assemble_compiled``)
     against the scipy.sparse products T' G' W G T + e T' L T of ``_assemble``: the same K, b,
     pressures, gradient and next wet/dry split, on a dam break that has moved (Dirichlet surface
     rows, dry walls and dummy walls all in the system)."""

@@ -275,6 +275,7 @@ class _CompiledSystem(NamedTuple):
     known: np.ndarray            # (n_f + n_w,) [Pa]
     owner: np.ndarray            # (m,) the list column whose pressure each unknown is
     gradient_csr: tuple          # G over the list's columns: (indptr, indices, gx, gy)
+    constraint_csr: tuple        # G'' (the constraints' adjoint: G, or its walls' normal part), the same form
     wet: np.ndarray
     nf: int
 
@@ -294,7 +295,7 @@ class _CompiledSystem(NamedTuple):
         return out
 
     def wet_split(self, pall, vnew, vol_f, vol_w, dt, partner):
-        gi, gj, gx, gy = self.gradient_csr
+        gi, gj, gx, gy = self.constraint_csr
         nf = self.nf
         div = -ops.column_sums(gi, gj, gx, gy, vol_f * vnew[:, 0], vol_f * vnew[:, 1], pall.shape[0])[nf:] / vol_w
         return _next_split(self.wet, pall[nf:], div, dt, partner)
@@ -452,9 +453,9 @@ class _Run:
         # solved walls: the first layer (within d of a face) carries the pressure unknowns, each
         # deeper wall particle is the dummy of its nearest first-layer particle
         self.partner_of = _dummy_partners(self.pos, self.kind, scene.walls, d)
-        # the default walls' system is composed by compiled loops; the other wall options by
-        # scipy.sparse products (``_assemble``)
-        self.compiled_assembly = not self.extrapolated_walls and not self.normal_walls
+        # solved walls' systems are composed by compiled loops; extrapolated walls' by scipy.sparse
+        # products (``_assemble``)
+        self.compiled_assembly = not self.extrapolated_walls
         fluid_mats = sorted({int(m) for m, k in zip(mat, self.kind) if k == FLUID})
         self.wall_density = float(scene.materials[fluid_mats[0]].density) if fluid_mats else 1000.0
         self.clock = PhaseClock()
@@ -608,7 +609,8 @@ class _Run:
         return first, candidate, dummies, pc_deep[ok], self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
 
     def _assemble_compiled(self, vstar, gf, wet, cache=None):
-        """The step's system with solved walls and the full wall constraint (the default), built
+        """The step's system with solved walls (the default; with ``wall_constraint = "normal"``
+        K = A_n' W A, A_n the constraints' adjoint, is not symmetric), built
         by ``projection_operators.compose_system`` on the unknowns directly: the same K and b as
         ``_assemble``'s sparse products (``tests/test_isph_ppe.py`` compares them).  ``cache``: a
         dict kept over the passes of one step's solve."""
@@ -635,12 +637,23 @@ class _Run:
             cache["gradient"] = ops.gradient_matrix(pos, kind, self.volume, local,
                                                     self.flags if self.corrected_surface else self.no_flags,
                                                     self.zero_normal, fluid, nl.start, nl.index, hk, self.grad_mode)
+            # with wall_constraint = "normal" the constraints' rows D = -V^-1 G'' M see the walls'
+            # normal velocity only: G'' is G with the normal part of the kernel gradient at the walls
+            cache["constraint"] = (ops.gradient_matrix(pos, kind, self.volume, local,
+                                                       self.flags if self.corrected_surface else self.no_flags,
+                                                       self.wall_normal, fluid, nl.start, nl.index, hk, self.grad_mode)
+                                   if self.normal_walls else cache["gradient"])
             if self.stabilisation > 0.0:
                 cache["morris"] = ops.morris_matrix(pos, kind, self.volume, self.rho0, local,
                                                     np.concatenate((fluid, walls)), nl.start, nl.index, hk)
         gi, gj, gxs, gys = cache["gradient"]
         a_ptr, a_idx, a_val, g_known = ops.restrict_columns(gi, gj, np.stack((gxs, gys), axis=1), unknown_of, known)
-        at_ptr, at_idx, at_val = ops.transpose(a_ptr, a_idx, a_val, m)
+        if self.normal_walls:
+            di, dj, dxs, dys = cache["constraint"]
+            d_ptr, d_idx, d_val, _ = ops.restrict_columns(di, dj, np.stack((dxs, dys), axis=1), unknown_of, known)
+            at_ptr, at_idx, at_val = ops.transpose(d_ptr, d_idx, d_val, m)
+        else:
+            at_ptr, at_idx, at_val = ops.transpose(a_ptr, a_idx, a_val, m)
         own_ptr, own_rows = ops.owners(unknown_of, m)
         weight = self.stabilisation
         if weight > 0.0:
@@ -659,7 +672,8 @@ class _Run:
                                                  l_ptr, l_idx, l_val, own_ptr, own_rows, weight, self.composite,
                                                  max(1, numba.get_num_threads()))
         kmat = sp.csr_matrix((k_val, k_idx, k_ptr), shape=(m, m))
-        return kmat, b, True, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys), wet, nf)
+        return kmat, b, not self.normal_walls, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys),
+                                                               cache["constraint"], wet, nf)
 
     def _density_source(self, fluid, surf, vol, rho0):
         """V relax (rho / rho0 - 1) / dt on the fluid rows off the surface whose support the

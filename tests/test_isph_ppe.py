@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from sphbench.cases import load_case
 from sphbench.scene_builder import build_scene
@@ -106,7 +107,9 @@ def test_the_compiled_system_is_the_sparse_products(options):
     assert np.count_nonzero(r.partner_of[walls] >= 0) > 10
     vstar = r.vel[fluid] + r.dt * np.array([0.0, -9.81])
     k1, b1, sym1, a1 = r._assemble(vstar, 1.0, wet)
-    k2, b2, sym2, a2 = r._assemble_compiled(vstar, 1.0, wet)
+    cache = {}
+    k2, b2, sym2, a2 = r._assemble_compiled(vstar, 1.0, wet, cache)
+    assert k2.shape[0] < cache["every_wet"][2]          # the system every wall wet was cut down to this split
     assert sym1 == sym2
     assert abs(k1 - k2).max() <= 1e-12 * abs(k1).max()
     assert np.abs(b1 - b2).max() <= 1e-12 * np.abs(b1).max()
@@ -119,6 +122,20 @@ def test_the_compiled_system_is_the_sparse_products(options):
     rows = r._partner_rows(walls)
     assert np.array_equal(a1.wet_split(p1, vnew, r.volume[fluid], r.volume[walls], r.dt, rows),
                           a2.wet_split(p2, vnew, r.volume[fluid], r.volume[walls], r.dt, rows))
+
+
+def test_kept_submatrix_is_the_rows_and_columns_kept():
+    from sphbench.solvers.isph_ppe.projection_operators import kept_submatrix
+
+    rng = np.random.default_rng(5)
+    a = sp.random(40, 40, density=0.2, random_state=6, format="csr")
+    a.sort_indices()
+    keep = rng.random(40) < 0.7
+    renumber = np.full(40, -1, np.int64)
+    renumber[keep] = np.arange(np.count_nonzero(keep))
+    ptr, idx, val = kept_submatrix(a.indptr.astype(np.int64), a.indices.astype(np.int32), a.data, renumber)
+    got = sp.csr_matrix((val, idx, ptr), shape=(keep.sum(), keep.sum()))
+    assert (got != a[keep][:, keep]).nnz == 0
 
 
 def test_compiled_conjugate_gradients_solve_an_spd_system():

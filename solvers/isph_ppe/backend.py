@@ -613,24 +613,16 @@ class _Run:
         K = A_n' W A, A_n the constraints' adjoint, is not symmetric), built
         by ``projection_operators.compose_system`` on the unknowns directly: the same K and b as
         ``_assemble``'s sparse products (``tests/test_isph_ppe.py`` compares them).  ``cache``: a
-        dict kept over the passes of one step's solve."""
+        dict kept over the passes of one step's solve.  K is composed once a step, on the unknowns
+        of every wall the split could wet (all of them wet); a pass whose split dries some takes
+        the rows and columns of the others (``projection_operators.kept_submatrix``: K = A' W A +
+        e P' L_u loses a dry wall's column and its dummies' with it, and nothing else changes), or
+        composes its own where a dummy's split is not its partner's."""
         cache = {} if cache is None else cache
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
         fluid, walls, nf, nw, local, surf, vol, rho0 = self._list_columns()
         gx, gy = gf * self.g[0], gf * self.g[1]
-        first, candidate, dummies, partners, dummy_offset = self._solved_walls(surf, wet, gx, gy)
-        unknown = np.flatnonzero(candidate)
-        m = unknown.shape[0]
-        column = np.full(nf + first.shape[0], -1, dtype=np.int64)
-        column[unknown] = np.arange(m)
-        unknown_of = np.full(nf + nw, -1, dtype=np.int64)
-        unknown_of[:nf] = column[:nf]
-        unknown_of[nf + first] = column[nf:]
-        unknown_of[nf + dummies] = column[partners]
-        known = np.zeros(nf + nw)
-        known[:nf][surf] = self._surface_values(fluid, gf)
-        known[nf + dummies] = dummy_offset
-        owner = np.concatenate((np.arange(nf), nf + first))[unknown]
+        unknown_of, known, owner, m = self._split_columns(surf, wet, gx, gy, fluid, nf, nw, gf)
         if "gradient" not in cache:
             # G and the Morris rows over the list's columns do not depend on the wet/dry split:
             # made once a step, for every pass of its solve
@@ -646,11 +638,64 @@ class _Run:
             if self.stabilisation > 0.0:
                 cache["morris"] = ops.morris_matrix(pos, kind, self.volume, self.rho0, local,
                                                     np.concatenate((fluid, walls)), nl.start, nl.index, hk)
+            every, _, every_owner, m_every = self._split_columns(surf, np.ones_like(wet), gx, gy, fluid, nf, nw, gf)
+            cache["every_wet"] = (every, every_owner, m_every, self._composed(cache, every, m_every, vol, rho0))
+        every, every_owner, m_every, system = cache["every_wet"]
+        # the unknowns of the pass among those of every wall wet, in the same order
+        keep = unknown_of[every_owner] >= 0
+        renumber = np.full(m_every, -1, dtype=np.int64)
+        renumber[keep] = np.arange(np.count_nonzero(keep))
+        if not np.array_equal(np.where(every >= 0, renumber[np.maximum(every, 0)], -1), unknown_of):
+            system, keep = self._composed(cache, unknown_of, m, vol, rho0), None
+        at_ptr, at_idx, at_val, own_ptr, own_rows, k_ptr, k_idx, k_val = system
         gi, gj, gxs, gys = cache["gradient"]
-        a_ptr, a_idx, a_val, g_known = ops.restrict_columns(gi, gj, np.stack((gxs, gys), axis=1), unknown_of, known)
+        g_known = np.empty((nf, 2))
+        ops.apply_gradient(gi, gj, gxs, gys, known, g_known)
+        weight = self.stabilisation
+        l_known = (sp.csr_matrix((cache["morris"][2], cache["morris"][1], cache["morris"][0]), shape=(nf + nw, nf + nw))
+                   @ known if weight > 0.0 else np.zeros(nf + nw))
+        m_system = own_ptr.shape[0] - 1
+        source = np.zeros(m_system)
+        if self.relax > 0.0:
+            source[: np.count_nonzero(~surf)] = self._density_source(fluid, surf, vol, rho0)
+        mvx = vol * (vstar[:, 0] - dt * g_known[:, 0] / rho0)
+        mvy = vol * (vstar[:, 1] - dt * g_known[:, 1] / rho0)
+        b = ops.system_rhs(m_system, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known, weight, dt, source)
+        if keep is not None and m < m_every:
+            b = b[keep]
+            k_ptr, k_idx, k_val = ops.kept_submatrix(k_ptr, k_idx, k_val, renumber)
+        kmat = sp.csr_matrix((k_val, k_idx, k_ptr), shape=(m, m))
+        return kmat, b, not self.normal_walls, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys),
+                                                               cache["constraint"], wet, nf)
+
+    def _split_columns(self, surf, wet, gx, gy, fluid, nf, nw, gf):
+        """The unknowns of a wet/dry split: ``unknown_of`` (each list column's unknown, -1 if
+        known), ``known`` (the columns' known pressures: surface values, dummy offsets [Pa]),
+        ``owner`` (each unknown's list column) and their count."""
+        first, candidate, dummies, partners, dummy_offset = self._solved_walls(surf, wet, gx, gy)
+        unknown = np.flatnonzero(candidate)
+        m = unknown.shape[0]
+        column = np.full(nf + first.shape[0], -1, dtype=np.int64)
+        column[unknown] = np.arange(m)
+        unknown_of = np.full(nf + nw, -1, dtype=np.int64)
+        unknown_of[:nf] = column[:nf]
+        unknown_of[nf + first] = column[nf:]
+        unknown_of[nf + dummies] = column[partners]
+        known = np.zeros(nf + nw)
+        known[:nf][surf] = self._surface_values(fluid, gf)
+        known[nf + dummies] = dummy_offset
+        owner = np.concatenate((np.arange(nf), nf + first))[unknown]
+        return unknown_of, known, owner, m
+
+    def _composed(self, cache, unknown_of, m, vol, rho0):
+        """The factors of K on the unknowns ``unknown_of`` numbers and K itself: (A' or A_n' in
+        CSR, P, K in CSR), from the step's G (and G'') and Morris rows in ``cache``."""
+        gi, gj, gxs, gys = cache["gradient"]
+        nocols = np.zeros(unknown_of.shape[0])
+        a_ptr, a_idx, a_val, _ = ops.restrict_columns(gi, gj, np.stack((gxs, gys), axis=1), unknown_of, nocols)
         if self.normal_walls:
             di, dj, dxs, dys = cache["constraint"]
-            d_ptr, d_idx, d_val, _ = ops.restrict_columns(di, dj, np.stack((dxs, dys), axis=1), unknown_of, known)
+            d_ptr, d_idx, d_val, _ = ops.restrict_columns(di, dj, np.stack((dxs, dys), axis=1), unknown_of, nocols)
             at_ptr, at_idx, at_val = ops.transpose(d_ptr, d_idx, d_val, m)
         else:
             at_ptr, at_idx, at_val = ops.transpose(a_ptr, a_idx, a_val, m)
@@ -658,22 +703,13 @@ class _Run:
         weight = self.stabilisation
         if weight > 0.0:
             li, lj, lw = cache["morris"]
-            l_ptr, l_idx, l_val, l_known = ops.restrict_columns(li, lj, lw[:, None], unknown_of, known)
+            l_ptr, l_idx, l_val, _ = ops.restrict_columns(li, lj, lw[:, None], unknown_of, nocols)
         else:
-            l_ptr, l_idx, l_val, l_known = (np.zeros(nf + nw + 1, np.int64), np.zeros(0, np.int32),
-                                            np.zeros((0, 1)), np.zeros((nf + nw, 1)))
-        source = np.zeros(m)
-        if self.relax > 0.0:
-            source[: np.count_nonzero(~surf)] = self._density_source(fluid, surf, vol, rho0)
-        mvx = vol * (vstar[:, 0] - dt * g_known[:, 0] / rho0)
-        mvy = vol * (vstar[:, 1] - dt * g_known[:, 1] / rho0)
-        b = ops.system_rhs(m, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known[:, 0], weight, dt, source)
+            l_ptr, l_idx, l_val = np.zeros(unknown_of.shape[0] + 1, np.int64), np.zeros(0, np.int32), np.zeros((0, 1))
         k_ptr, k_idx, k_val = ops.compose_system(m, a_ptr, a_idx, a_val, vol / rho0, at_ptr, at_idx, at_val,
                                                  l_ptr, l_idx, l_val, own_ptr, own_rows, weight, self.composite,
                                                  max(1, numba.get_num_threads()))
-        kmat = sp.csr_matrix((k_val, k_idx, k_ptr), shape=(m, m))
-        return kmat, b, not self.normal_walls, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys),
-                                                               cache["constraint"], wet, nf)
+        return at_ptr, at_idx, at_val, own_ptr, own_rows, k_ptr, k_idx, k_val
 
     def _density_source(self, fluid, surf, vol, rho0):
         """V relax (rho / rho0 - 1) / dt on the fluid rows off the surface whose support the

@@ -505,3 +505,36 @@ def column_sums(indptr, indices, gx, gy, ux, uy, ncols):
         for e in range(indptr[a], indptr[a + 1]):
             out[indices[e]] += gx[e] * ux[a] + gy[e] * uy[a]
     return out
+
+
+@njit(cache=True)
+def kept_submatrix(indptr, indices, data, renumber):
+    """The rows and columns of a square CSR matrix whose ``renumber`` is >= 0, renumbered by it
+    (an increasing numbering, so that the kept entries keep their order): (indptr, indices, data)."""
+    n = indptr.shape[0] - 1
+    m = 0
+    for a in range(n):
+        if renumber[a] >= 0:
+            m += 1
+    out_ptr = np.zeros(m + 1, np.int64)
+    nnz = 0
+    for a in range(n):
+        if renumber[a] >= 0:
+            for e in range(indptr[a], indptr[a + 1]):
+                if renumber[indices[e]] >= 0:
+                    nnz += 1
+    out_idx = np.empty(nnz, np.int32)
+    out = np.empty(nnz)
+    q = 0
+    for a in range(n):
+        r = renumber[a]
+        if r < 0:
+            continue
+        for e in range(indptr[a], indptr[a + 1]):
+            c = renumber[indices[e]]
+            if c >= 0:
+                out_idx[q] = c
+                out[q] = data[e]
+                q += 1
+        out_ptr[r + 1] = q
+    return out_ptr, out_idx, out

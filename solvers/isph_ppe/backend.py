@@ -643,9 +643,9 @@ class _Run:
         every, every_owner, m_every, system = cache["every_wet"]
         # the unknowns of the pass among those of every wall wet, in the same order
         keep = unknown_of[every_owner] >= 0
-        renumber = np.full(m_every, -1, dtype=np.int64)
-        renumber[keep] = np.arange(np.count_nonzero(keep))
-        if not np.array_equal(np.where(every >= 0, renumber[np.maximum(every, 0)], -1), unknown_of):
+        renumber = np.full(m_every + 1, -1, dtype=np.int64)       # the last entry: a known column's
+        renumber[:m_every][keep] = np.arange(np.count_nonzero(keep))
+        if not np.array_equal(renumber[np.where(every >= 0, every, m_every)], unknown_of):
             system, keep = self._composed(cache, unknown_of, m, vol, rho0), None
         at_ptr, at_idx, at_val, own_ptr, own_rows, k_ptr, k_idx, k_val = system
         gi, gj, gxs, gys = cache["gradient"]
@@ -663,7 +663,7 @@ class _Run:
         b = ops.system_rhs(m_system, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known, weight, dt, source)
         if keep is not None and m < m_every:
             b = b[keep]
-            k_ptr, k_idx, k_val = ops.kept_submatrix(k_ptr, k_idx, k_val, renumber)
+            k_ptr, k_idx, k_val = ops.kept_submatrix(k_ptr, k_idx, k_val, renumber[:m_every])
         kmat = sp.csr_matrix((k_val, k_idx, k_ptr), shape=(m, m))
         return kmat, b, not self.normal_walls, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys),
                                                                cache["constraint"], wet, nf)

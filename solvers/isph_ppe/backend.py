@@ -9,7 +9,9 @@ One step of length dt, positions r^n and velocities v^n (Chorin 1968; in SPH Cum
    h_k = 1.3 d by default (``kernel_scale``: about 21 neighbours; the case's h_k = 2 d lets
    particles pair into columns, see the option notes);
 2. explicit terms at r^n, forward Euler: v* = v^n + dt (g + viscous + capillary)
-   (``common.viscosity``; ``common.surface_tension``'s surface-energy force);
+   (``common.viscosity``; ``common.surface_tension``'s surface-energy force, or with
+   ``capillary_pressure = "laplace"`` its kernel-gradient force, the surface rows then held at
+   the Laplace pressure);
 3. the projection at the predicted positions r* = r^n + dt v* (``projection_positions``):
    the free surface there (``common.surface_tension.outermost_layer``, its rows Dirichlet:
    ``surface_pressure``), then K p = b (``projection_operators``' notes; ``pressure_solver``)

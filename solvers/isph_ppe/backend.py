@@ -197,6 +197,10 @@ class ISPHPPE(Backend):
             if missing:
                 raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
                                          f"{', '.join(missing)} (materials.toml key surface_tension)")
+        if opts["capillary_pressure"] == "laplace" and opts["surface_gradient"] == "corrected":
+            raise BackendOptionError("backend option capillary_pressure = 'laplace' needs surface_gradient = "
+                                     "'symmetric': its force cancels the symmetric gradient's push of the Laplace "
+                                     "pressure on the surface rows, which the corrected rows do not have")
         if opts["time_step"] == "case" and "dt" not in scene.numerics:
             raise BackendOptionError(f"backend option time_step = 'case' takes the case's time step: case "
                                      f"'{scene.case}' gives no numerics.dt")
@@ -270,8 +274,8 @@ class _Assembled(NamedTuple):
 
 
 class _CompiledSystem(NamedTuple):
-    """A step's system assembled by ``projection_operators.compose_system`` (solved walls with
-    the full constraint): ``unknown_of`` maps each of the list's fluid and wall columns to its
+    """A step's system assembled by ``projection_operators.compose_system`` (solved walls,
+    either constraint): ``unknown_of`` maps each of the list's fluid and wall columns to its
     unknown (-1: known), ``known`` their known part [Pa] (surface values, dummy offsets)."""
     unknown_of: np.ndarray       # (n_f + n_w,)
     known: np.ndarray            # (n_f + n_w,) [Pa]

@@ -383,20 +383,12 @@ def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work
 def surface_curvature_field(pos, kind, rows, start, index, hk, threshold, fit_radius, smoothing,
                             flags, normal, kappa, fit_status, length):
     """The whole surface-tension geometry of one step: the surface layer and its
-    normals (from the solver's neighbour list), then :func:`layer_curvature` on it.
-    Fills ``flags``, ``normal``, ``kappa``, ``fit_status`` and ``length`` for every row
-    (``rows``: the fluid rows)."""
+    normals (from the solver's neighbour list), then the curvature fit over the
+    surface particles alone, within ``fit_radius`` (which may exceed the kernel
+    support: a list of surface-surface pairs is built for it), then
+    ``smoothing`` passes of kernel averaging.  Fills ``flags``, ``normal``,
+    ``kappa``, ``fit_status`` and ``length`` for every row (``rows``: the fluid rows)."""
     surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal)
-    layer_curvature(pos, flags, normal, hk, fit_radius, smoothing, kappa, fit_status, length)
-
-
-@njit(cache=True)
-def layer_curvature(pos, flags, normal, hk, fit_radius, smoothing, kappa, fit_status, length):
-    """The curvature fit over a given layer (``flags``, its outward ``normal``) alone, within
-    ``fit_radius`` (which may exceed the kernel support: a list of the layer's own pairs is
-    built for it), then ``smoothing`` passes of kernel averaging along it: ``kappa``,
-    ``fit_status`` and ``length`` of every flagged particle (see :func:`surface_curvature`),
-    0 / -1 / 0 elsewhere."""
     idx = np.flatnonzero(flags)
     m = idx.shape[0]
     kappa[:] = 0.0

@@ -628,7 +628,10 @@ class _Run:
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
         fluid, walls, nf, nw, local, surf, vol, rho0 = self._list_columns()
         gx, gy = gf * self.g[0], gf * self.g[1]
-        unknown_of, known, owner, m = self._split_columns(surf, wet, gx, gy, fluid, nf, nw, gf)
+        if "surface" not in cache:
+            # the surface rows' values do not depend on the split either
+            cache["surface"] = self._surface_values(fluid, gf)
+        unknown_of, known, owner, m = self._split_columns(surf, wet, gx, gy, nf, nw, cache["surface"])
         if "gradient" not in cache:
             # G and the Morris rows over the list's columns do not depend on the wet/dry split:
             # made once a step, for every pass of its solve
@@ -644,7 +647,8 @@ class _Run:
             if self.stabilisation > 0.0:
                 cache["morris"] = ops.morris_matrix(pos, kind, self.volume, self.rho0, local,
                                                     np.concatenate((fluid, walls)), nl.start, nl.index, hk)
-            every, _, every_owner, m_every = self._split_columns(surf, np.ones_like(wet), gx, gy, fluid, nf, nw, gf)
+            every, _, every_owner, m_every = self._split_columns(surf, np.ones_like(wet), gx, gy, nf, nw,
+                                                                 cache["surface"])
             cache["every_wet"] = (every, every_owner, m_every, self._composed(cache, every, m_every, vol, rho0))
         every, every_owner, m_every, system = cache["every_wet"]
         # the unknowns of the pass among those of every wall wet, in the same order
@@ -674,9 +678,10 @@ class _Run:
         return kmat, b, not self.normal_walls, _CompiledSystem(unknown_of, known, owner, (gi, gj, gxs, gys),
                                                                cache["constraint"], wet, nf)
 
-    def _split_columns(self, surf, wet, gx, gy, fluid, nf, nw, gf):
+    def _split_columns(self, surf, wet, gx, gy, nf, nw, surface_values):
         """The unknowns of a wet/dry split: ``unknown_of`` (each list column's unknown, -1 if
-        known), ``known`` (the columns' known pressures: surface values, dummy offsets [Pa]),
+        known), ``known`` (the columns' known pressures: the surface rows' ``surface_values``,
+        dummy offsets [Pa]),
         ``owner`` (each unknown's list column) and their count."""
         first, candidate, dummies, partners, dummy_offset = self._solved_walls(surf, wet, gx, gy)
         unknown = np.flatnonzero(candidate)
@@ -688,7 +693,7 @@ class _Run:
         unknown_of[nf + first] = column[nf:]
         unknown_of[nf + dummies] = column[partners]
         known = np.zeros(nf + nw)
-        known[:nf][surf] = self._surface_values(fluid, gf)
+        known[:nf][surf] = surface_values
         known[nf + dummies] = dummy_offset
         owner = np.concatenate((np.arange(nf), nf + first))[unknown]
         return unknown_of, known, owner, m

@@ -146,6 +146,9 @@ HOSTILE = [
     ("a window that is not one", _sub(BASE, "window = [1.0, 2.0]", 'window = "garbage"'), "must be [t0, t1]"),
     ("a data set path", _sub(DAM, 'dataset = "figure3"', 'dataset = "../../etc/passwd"'), "must be one of 'figure3'"),
     ("a case name that escapes", _sub(BASE, 'name = "hydrostatic"', 'name = "../../../tmp/x"'), "[case] name"),
+    # found by the property test above in CI (stop 27): the unknown name was echoed whole, 6,000 characters
+    ("a material named by 6,000 characters", _sub(BASE, 'material = "water"', 'material = "' + "+".join(["1"] * 3000) + '"'),
+     "unknown material '1+1+1"),
 ]
 
 

@@ -88,7 +88,7 @@ def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
 
 
 @pytest.mark.parametrize("options", [{}, {"pressure_source": "combined"}, {"laplacian": "morris"},
-                                     {"wall_constraint": "normal"}])
+                                     {"wall_constraint": "normal"}, {"dry_walls": "mirrored"}])
 def test_the_compiled_system_is_the_sparse_products(options):
     """The solved walls' system composed by compiled loops on the unknowns (``_assemble_compiled``)
     against the scipy.sparse products T' G' W G T + e T' L T of ``_assemble``: the same K, b,
@@ -109,14 +109,19 @@ def test_the_compiled_system_is_the_sparse_products(options):
     k1, b1, sym1, a1 = r._assemble(vstar, 1.0, wet)
     cache = {}
     k2, b2, sym2, a2 = r._assemble_compiled(vstar, 1.0, wet, cache)
-    # the system of every wall wet, cut down to this split's unknowns (not composed anew)
     every, every_owner, m_every, system = cache["every_wet"]
     keep = a2.unknown_of[every_owner] >= 0
-    assert k2.shape[0] == np.count_nonzero(keep) < m_every
     renumber = np.append(np.where(keep, np.cumsum(keep) - 1, -1), -1)
-    assert np.array_equal(renumber[np.where(every >= 0, every, m_every)], a2.unknown_of)
-    k_every = sp.csr_matrix((system[7], system[6], system[5]), shape=(m_every, m_every))
-    assert (k_every[keep][:, keep] != k2).nnz == 0
+    if options.get("dry_walls") == "mirrored":
+        # a dry wall's column goes onto its nearest fluid particle's: the split's system is its own
+        assert k2.shape[0] < m_every
+        assert np.count_nonzero(a2.unknown_of[fluid.shape[0]:][~wet] >= 0) > 0
+    else:
+        # the system of every wall wet, cut down to this split's unknowns (not composed anew)
+        assert k2.shape[0] == np.count_nonzero(keep) < m_every
+        assert np.array_equal(renumber[np.where(every >= 0, every, m_every)], a2.unknown_of)
+        k_every = sp.csr_matrix((system[7], system[6], system[5]), shape=(m_every, m_every))
+        assert (k_every[keep][:, keep] != k2).nnz == 0
     assert sym1 == sym2
     assert abs(k1 - k2).max() <= 1e-12 * abs(k1).max()
     assert np.abs(b1 - b2).max() <= 1e-12 * np.abs(b1).max()
@@ -169,7 +174,8 @@ def test_options_are_checked_by_name_and_value():
     for bad, words in (({"laplacian": "spectral"}, "laplacian"), ({"pressure_stabilisation": -1}, "pressure_stabilisation"),
                        ({"density_relaxation": 2.0}, "density_relaxation"), ({"max_solver_iterations": 0}, "max_solver_iterations"),
                        ({"no_such": 1}, "no_such"), ({"capillary_fit_radius": 0}, "capillary_fit_radius"),
-                       ({"capillary_pressure": "laplace", "surface_gradient": "corrected"}, "symmetric")):
+                       ({"capillary_pressure": "laplace", "surface_gradient": "corrected"}, "symmetric"),
+                       ({"dry_walls": "mirrored", "wall_pressure": "extrapolated"}, "dry_walls")):
         scene.backend_options = bad
         with pytest.raises(BackendOptionError, match=words):
             backend.resolved_options(scene)

@@ -85,6 +85,7 @@ CHOICES = {
     "linear_solver": SOLVERS,
     "time_step": ("limits", "case"),
     "capillary_pressure": ("surface-energy", "laplace"),
+    "dry_walls": ("zero", "mirrored"),
 }
 
 _STATUS_TEXT = {STATUS_NONFINITE: "non-finite position or velocity",
@@ -126,6 +127,10 @@ class ISPHPPE(Backend):
         "wall_constraint": ("full", "'solved' walls: what a wet wall constrains, 'normal' (the fluid's velocity "
                             "normal to the wall face, so that fluid may slide over it; the wall's pressure pushes "
                             "along the normal) or 'full' (the SPH divergence at the wall particle)"),
+        "dry_walls": ("zero", "'solved' walls: the pressure of a wall that carries no unknown (dry, or out of the "
+                      "fluid's reach) and is no solved wall's dummy: 'zero' or 'mirrored' (its nearest fluid "
+                      "particle's plus rho0 g . (r_w - r_f): a one-point hydrostatic Neumann condition, so that a "
+                      "film draining over a dry wall is still held off it)"),
         "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
                               "outermost_layer) with only 'fluid' covering a particle, so that a front's tip on a "
                               "floor is free surface, or with 'walls-cover' too (the surface tension's layer)"),
@@ -201,6 +206,9 @@ class ISPHPPE(Backend):
             raise BackendOptionError("backend option capillary_pressure = 'laplace' needs surface_gradient = "
                                      "'symmetric': its force cancels the symmetric gradient's push of the Laplace "
                                      "pressure on the surface rows, which the corrected rows do not have")
+        if opts["dry_walls"] == "mirrored" and opts["wall_pressure"] != "solved":
+            raise BackendOptionError("backend option dry_walls = 'mirrored' is for wall_pressure = 'solved' (the "
+                                     "extrapolated walls' pressure is the fluid's already)")
         if opts["time_step"] == "case" and "dt" not in scene.numerics:
             raise BackendOptionError(f"backend option time_step = 'case' takes the case's time step: case "
                                      f"'{scene.case}' gives no numerics.dt")
@@ -459,6 +467,7 @@ class _Run:
         # solved walls: the first layer (within d of a face) carries the pressure unknowns, each
         # deeper wall particle is the dummy of its nearest first-layer particle
         self.partner_of = _dummy_partners(self.pos, self.kind, scene.walls, d)
+        self.mirrored_dry = opts["dry_walls"] == "mirrored"
         # solved walls' systems are composed by compiled loops; extrapolated walls' by scipy.sparse
         # products (``_assemble``)
         self.compiled_assembly = not self.extrapolated_walls
@@ -611,8 +620,24 @@ class _Run:
         ok = (pc_deep >= 0) & wet[deep]
         ok[ok] = candidate[pc_deep[ok]]
         dummies = deep[ok]
+        partners = pc_deep[ok]
         rel = pos[walls[dummies]] - pos[partner[dummies]]
-        return first, candidate, dummies, pc_deep[ok], self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
+        if self.mirrored_dry:
+            # dry_walls = "mirrored": every other wall with fluid in reach takes the pressure of its
+            # nearest fluid particle plus the hydrostatic difference (that particle's column, known
+            # or not, and an offset like a dummy's)
+            solved = np.zeros(walls.shape[0], dtype=bool)
+            solved[first[candidate[nf:]]] = True
+            solved[dummies] = True
+            rest = np.flatnonzero(~solved)
+            nearest = np.empty(rest.shape[0], dtype=np.int64)
+            ops.nearest_fluid_particle(pos, self.kind, walls[rest], nl.start, nl.index, nearest)
+            has = nearest >= 0
+            mirrored = rest[has]
+            dummies = np.concatenate((dummies, mirrored))
+            partners = np.concatenate((partners, col_of[nearest[has]]))
+            rel = np.concatenate((rel, pos[walls[mirrored]] - pos[nearest[has]]))
+        return first, candidate, dummies, partners, self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
 
     def _assemble_compiled(self, vstar, gf, wet, cache=None):
         """The step's system with solved walls (the default; with ``wall_constraint = "normal"``
@@ -694,7 +719,9 @@ class _Run:
         unknown_of[nf + dummies] = column[partners]
         known = np.zeros(nf + nw)
         known[:nf][surf] = surface_values
-        known[nf + dummies] = dummy_offset
+        # a dummy's known part: its offset, and its partner's value where that is a surface row
+        # (dry_walls = "mirrored"); a first-layer partner is an unknown
+        known[nf + dummies] = dummy_offset + np.where(partners < nf, known[np.minimum(partners, nf - 1)], 0.0)
         owner = np.concatenate((np.arange(nf), nf + first))[unknown]
         return unknown_of, known, owner, m
 

@@ -300,6 +300,26 @@ def nearest_fluid(pos, kind, rows, start, index, out):
         out[a] = math.sqrt(best)
 
 
+@njit(parallel=True, cache=True)
+def nearest_fluid_particle(pos, kind, rows, start, index, out):
+    """The particle index of each row's nearest fluid neighbour in the list (-1 if none)."""
+    for a in prange(rows.shape[0]):
+        i = rows[a]
+        best = np.inf
+        near = -1
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if kind[j] != FLUID or j == i:
+                continue
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < best:
+                best = r2
+                near = j
+        out[a] = near
+
+
 # ---------------------------------------------------------------------------------------------
 # The system on its unknowns, compiled (``backend._Run._assemble_compiled``): the operators
 # above are over the list's fluid and wall columns (``local``); a step's unknowns are a subset

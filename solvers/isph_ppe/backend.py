@@ -129,8 +129,8 @@ class ISPHPPE(Backend):
                             "along the normal) or 'full' (the SPH divergence at the wall particle)"),
         "dry_walls": ("zero", "'solved' walls: the pressure of a wall that carries no unknown (dry, or out of the "
                       "fluid's reach) and is no solved wall's dummy: 'zero' or 'mirrored' (its nearest fluid "
-                      "particle's plus rho0 g . (r_w - r_f): a one-point hydrostatic Neumann condition, so that a "
-                      "film draining over a dry wall is still held off it)"),
+                      "particle's plus rho0 g . (r_w - r_f) where that is >= 0, the wall below the fluid: a one-point "
+                      "hydrostatic Neumann condition, so that a film draining over a dry wall is still held off it)"),
         "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
                               "outermost_layer) with only 'fluid' covering a particle, so that a front's tip on a "
                               "floor is free surface, or with 'walls-cover' too (the surface tension's layer)"),
@@ -623,9 +623,10 @@ class _Run:
         partners = pc_deep[ok]
         rel = pos[walls[dummies]] - pos[partner[dummies]]
         if self.mirrored_dry:
-            # dry_walls = "mirrored": every other wall with fluid in reach takes the pressure of its
-            # nearest fluid particle plus the hydrostatic difference (that particle's column, known
-            # or not, and an offset like a dummy's)
+            # dry_walls = "mirrored": every other wall with fluid in reach that lies below its
+            # nearest fluid particle (rho0 g . (r_w - r_f) >= 0: a wall that supports, not one beside
+            # or above the fluid that would pull it) takes that particle's pressure plus the
+            # hydrostatic difference (the particle's column, known or not, and an offset like a dummy's)
             solved = np.zeros(walls.shape[0], dtype=bool)
             solved[first[candidate[nf:]]] = True
             solved[dummies] = True
@@ -633,6 +634,8 @@ class _Run:
             nearest = np.empty(rest.shape[0], dtype=np.int64)
             ops.nearest_fluid_particle(pos, self.kind, walls[rest], nl.start, nl.index, nearest)
             has = nearest >= 0
+            below = pos[walls[rest[has]]] - pos[nearest[has]]
+            has[has] = gx * below[:, 0] + gy * below[:, 1] >= 0.0
             mirrored = rest[has]
             dummies = np.concatenate((dummies, mirrored))
             partners = np.concatenate((partners, col_of[nearest[has]]))

@@ -129,8 +129,9 @@ class ISPHPPE(Backend):
                             "along the normal) or 'full' (the SPH divergence at the wall particle)"),
         "dry_walls": ("zero", "'solved' walls: the pressure of a wall that carries no unknown (dry, or out of the "
                       "fluid's reach) and is no solved wall's dummy: 'zero' or 'mirrored' (its nearest fluid "
-                      "particle's plus rho0 g . (r_w - r_f) where that is >= 0, the wall below the fluid: a one-point "
-                      "hydrostatic Neumann condition, so that a film draining over a dry wall is still held off it)"),
+                      "particle's plus the hydrostatic difference along the wall's normal, rho0 (g . n)(n . (r_w - r_f)), "
+                      "where that is >= 0: a one-point Neumann condition dp/dn = rho0 g . n, so that a film "
+                      "draining over a dry wall is still held off it)"),
         "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
                               "outermost_layer) with only 'fluid' covering a particle, so that a front's tip on a "
                               "floor is free surface, or with 'walls-cover' too (the surface tension's layer)"),
@@ -468,6 +469,7 @@ class _Run:
         # deeper wall particle is the dummy of its nearest first-layer particle
         self.partner_of = _dummy_partners(self.pos, self.kind, scene.walls, d)
         self.mirrored_dry = opts["dry_walls"] == "mirrored"
+        self.face_normal = _face_normals(self.pos, self.kind, scene.walls, d)[0] if self.mirrored_dry else None
         # solved walls' systems are composed by compiled loops; extrapolated walls' by scipy.sparse
         # products (``_assemble``)
         self.compiled_assembly = not self.extrapolated_walls
@@ -623,10 +625,11 @@ class _Run:
         partners = pc_deep[ok]
         rel = pos[walls[dummies]] - pos[partner[dummies]]
         if self.mirrored_dry:
-            # dry_walls = "mirrored": every other wall with fluid in reach that lies below its
-            # nearest fluid particle (rho0 g . (r_w - r_f) >= 0: a wall that supports, not one beside
-            # or above the fluid that would pull it) takes that particle's pressure plus the
-            # hydrostatic difference (the particle's column, known or not, and an offset like a dummy's)
+            # dry_walls = "mirrored": every other wall with fluid in reach takes the pressure of its
+            # nearest fluid particle plus the hydrostatic difference along the wall's normal,
+            # rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition dp/dn = rho0 g . n (the
+            # particle's column, known or not, and an offset like a dummy's); where that difference
+            # is negative (a ceiling, which would pull the fluid) the wall stays at 0
             solved = np.zeros(walls.shape[0], dtype=bool)
             solved[first[candidate[nf:]]] = True
             solved[dummies] = True
@@ -634,12 +637,17 @@ class _Run:
             nearest = np.empty(rest.shape[0], dtype=np.int64)
             ops.nearest_fluid_particle(pos, self.kind, walls[rest], nl.start, nl.index, nearest)
             has = nearest >= 0
-            below = pos[walls[rest[has]]] - pos[nearest[has]]
-            has[has] = gx * below[:, 0] + gy * below[:, 1] >= 0.0
             mirrored = rest[has]
-            dummies = np.concatenate((dummies, mirrored))
-            partners = np.concatenate((partners, col_of[nearest[has]]))
-            rel = np.concatenate((rel, pos[walls[mirrored]] - pos[nearest[has]]))
+            n = self.face_normal[walls[mirrored]]
+            apart = pos[walls[mirrored]] - pos[nearest[has]]
+            # the hydrostatic difference along the wall's normal: dp/dn = rho0 g . n
+            along = np.sum(apart * n, axis=1)[:, None] * n
+            mirror_offset = self.wall_density * (gx * along[:, 0] + gy * along[:, 1])
+            supports = mirror_offset >= 0.0
+            offset = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
+            dummies = np.concatenate((dummies, mirrored[supports]))
+            partners = np.concatenate((partners, col_of[nearest[has][supports]]))
+            return first, candidate, dummies, partners, np.concatenate((offset, mirror_offset[supports]))
         return first, candidate, dummies, partners, self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
 
     def _assemble_compiled(self, vstar, gf, wet, cache=None):

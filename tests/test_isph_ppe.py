@@ -88,7 +88,7 @@ def test_the_exact_projection_leaves_no_divergence_on_its_unknowns():
 
 
 @pytest.mark.parametrize("options", [{}, {"pressure_source": "combined"}, {"laplacian": "morris"},
-                                     {"wall_constraint": "normal"}, {"dry_walls": "mirrored"}])
+                                     {"wall_constraint": "normal"}, {"dry_walls": "zero"}])
 def test_the_compiled_system_is_the_sparse_products(options):
     """The solved walls' system composed by compiled loops on the unknowns (``_assemble_compiled``)
     against the scipy.sparse products T' G' W G T + e T' L T of ``_assemble``: the same K, b,
@@ -112,7 +112,7 @@ def test_the_compiled_system_is_the_sparse_products(options):
     every, every_owner, m_every, system = cache["every_wet"]
     keep = a2.unknown_of[every_owner] >= 0
     renumber = np.append(np.where(keep, np.cumsum(keep) - 1, -1), -1)
-    if options.get("dry_walls") == "mirrored":
+    if r.mirrored_dry:
         # a dry wall's column goes onto its nearest fluid particle's: the split's system is its own
         assert k2.shape[0] < m_every
         assert np.count_nonzero(a2.unknown_of[fluid.shape[0]:][~wet] >= 0) > 0
@@ -174,8 +174,7 @@ def test_options_are_checked_by_name_and_value():
     for bad, words in (({"laplacian": "spectral"}, "laplacian"), ({"pressure_stabilisation": -1}, "pressure_stabilisation"),
                        ({"density_relaxation": 2.0}, "density_relaxation"), ({"max_solver_iterations": 0}, "max_solver_iterations"),
                        ({"no_such": 1}, "no_such"), ({"capillary_fit_radius": 0}, "capillary_fit_radius"),
-                       ({"capillary_pressure": "laplace", "surface_gradient": "corrected"}, "symmetric"),
-                       ({"dry_walls": "mirrored", "wall_pressure": "extrapolated"}, "dry_walls")):
+                       ({"capillary_pressure": "laplace", "surface_gradient": "corrected"}, "symmetric")):
         scene.backend_options = bad
         with pytest.raises(BackendOptionError, match=words):
             backend.resolved_options(scene)
@@ -271,3 +270,33 @@ def test_a_drop_at_the_laplace_pressure_is_held_by_its_first_projection():
     jump = pressure_jump(gamma, radius)
     assert abs(r.p[fl][inner].mean() / jump - 1.0) < 0.05
     assert np.hypot(*r.vel[fl].T).max() < 0.01 * np.sqrt(gamma / (rho * radius))
+
+
+@pytest.mark.parametrize("layers", [1, 3])
+def test_a_film_at_rest_on_a_dry_floor_is_held_by_the_mirrored_walls(layers):
+    """A film of one or three layers at rest on a floor whose walls are all dry (the wet/dry
+    split as a draining film leaves it): one projection with ``dry_walls = "mirrored"`` (the
+    floor at its nearest fluid particle's pressure plus rho0 g d_n, the hydrostatic Neumann
+    condition) keeps it at rest to a small fraction of dt g, as a resting liquid must; with
+    ``"zero"`` nothing holds it and it falls (the slope's crossings and blow-ups of stop 27)."""
+    import dataclasses
+
+    held = {}
+    for mode in ("mirrored", "zero"):
+        scene = _scene(20, options={"dry_walls": mode})
+        fl = scene.kind == FLUID
+        y0 = scene.position[fl, 1].min()
+        keep = ~fl | (scene.position[:, 1] < y0 + (layers - 0.5) * scene.spacing)
+        scene = dataclasses.replace(scene, position=scene.position[keep], velocity=scene.velocity[keep],
+                                    mass=scene.mass[keep], kind=scene.kind[keep], material=scene.material[keep])
+        r = _Run(scene, ISPHPPE().resolved_options(scene))
+        fluid, walls = r.nl.fluid, r.nl.walls
+        r._flag_surface(r.nl)
+        vstar = r.vel[fluid] + r.dt * np.array([0.0, -9.81])
+        k, b, symmetric, asm = r._assemble_compiled(vstar, 1.0, np.zeros(walls.shape[0], dtype=bool), {})
+        x = r.solver.solve(k, b, np.zeros(b.shape[0]), symmetric)[0] if b.shape[0] else np.zeros(0)
+        vnew = vstar - r.dt * asm.gradient(asm.columns(x)) / r.rho0[fluid][:, None]
+        inner = np.abs(r.pos[fluid, 0] - r.pos[fluid, 0].mean()) < 0.3 * np.ptp(r.pos[fluid, 0])   # off the side walls
+        held[mode] = np.mean(vnew[inner, 1]) / (r.dt * 9.81)
+    assert abs(held["mirrored"]) < 0.1, held
+    assert held["zero"] < -0.4, held

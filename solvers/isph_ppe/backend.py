@@ -27,9 +27,11 @@ Walls (``wall_pressure = "solved"``): the first wall layer carries pressure unkn
 constraint that no fluid flows into it (the SPH divergence at the wall particle, walls at
 rest), while a fluid particle is within ``WALL_REACH`` d; deeper layers are its dummies
 (p = p_partner + rho0 g . (r - r_partner)).  The wet/dry split is an active set: a wall whose
-pressure comes out negative dries (p = 0, no constraint), a dry wall that the projected flow
-would compress wets, and the step's solve is repeated until the split holds (at most
-``WET_PASSES`` solves).
+pressure comes out negative dries (no unknown, no constraint), a dry wall that the projected
+flow would compress wets, and the step's solve is repeated until the split holds (at most
+``WET_PASSES`` solves).  A dry wall (``dry_walls = "mirrored"``, the default) takes the pressure
+of its nearest fluid particle plus rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition
+dp/dn = rho0 g . n, where that difference is >= 0 (0 under ``"zero"``, and at a ceiling).
 
 No artificial viscosity, no density diffusion, no wall contact force and no position clamp:
 what holds the fluid off the walls is the projection (``wall_crossings`` in the metrics counts
@@ -127,7 +129,7 @@ class ISPHPPE(Backend):
         "wall_constraint": ("full", "'solved' walls: what a wet wall constrains, 'normal' (the fluid's velocity "
                             "normal to the wall face, so that fluid may slide over it; the wall's pressure pushes "
                             "along the normal) or 'full' (the SPH divergence at the wall particle)"),
-        "dry_walls": ("zero", "'solved' walls: the pressure of a wall that carries no unknown (dry, or out of the "
+        "dry_walls": ("mirrored", "'solved' walls (extrapolated ones are the fluid's already): the pressure of a wall that carries no unknown (dry, or out of the "
                       "fluid's reach) and is no solved wall's dummy: 'zero' or 'mirrored' (its nearest fluid "
                       "particle's plus the hydrostatic difference along the wall's normal, rho0 (g . n)(n . (r_w - r_f)), "
                       "where that is >= 0: a one-point Neumann condition dp/dn = rho0 g . n, so that a film "
@@ -207,9 +209,6 @@ class ISPHPPE(Backend):
             raise BackendOptionError("backend option capillary_pressure = 'laplace' needs surface_gradient = "
                                      "'symmetric': its force cancels the symmetric gradient's push of the Laplace "
                                      "pressure on the surface rows, which the corrected rows do not have")
-        if opts["dry_walls"] == "mirrored" and opts["wall_pressure"] != "solved":
-            raise BackendOptionError("backend option dry_walls = 'mirrored' is for wall_pressure = 'solved' (the "
-                                     "extrapolated walls' pressure is the fluid's already)")
         if opts["time_step"] == "case" and "dt" not in scene.numerics:
             raise BackendOptionError(f"backend option time_step = 'case' takes the case's time step: case "
                                      f"'{scene.case}' gives no numerics.dt")
@@ -468,7 +467,7 @@ class _Run:
         # solved walls: the first layer (within d of a face) carries the pressure unknowns, each
         # deeper wall particle is the dummy of its nearest first-layer particle
         self.partner_of = _dummy_partners(self.pos, self.kind, scene.walls, d)
-        self.mirrored_dry = opts["dry_walls"] == "mirrored"
+        self.mirrored_dry = opts["dry_walls"] == "mirrored" and not self.extrapolated_walls
         self.face_normal = _face_normals(self.pos, self.kind, scene.walls, d)[0] if self.mirrored_dry else None
         # solved walls' systems are composed by compiled loops; extrapolated walls' by scipy.sparse
         # products (``_assemble``)

@@ -109,15 +109,15 @@ def test_the_compiled_system_is_the_sparse_products(options):
     k1, b1, sym1, a1 = r._assemble(vstar, 1.0, wet)
     cache = {}
     k2, b2, sym2, a2 = r._assemble_compiled(vstar, 1.0, wet, cache)
-    every, every_owner, m_every, system = cache["every_wet"]
-    keep = a2.unknown_of[every_owner] >= 0
-    renumber = np.append(np.where(keep, np.cumsum(keep) - 1, -1), -1)
     if r.mirrored_dry:
         # a dry wall's column goes onto its nearest fluid particle's: the split's system is its own
-        assert k2.shape[0] < m_every
+        assert "every_wet" not in cache
         assert np.count_nonzero(a2.unknown_of[fluid.shape[0]:][~wet] >= 0) > 0
     else:
         # the system of every wall wet, cut down to this split's unknowns (not composed anew)
+        every, every_owner, m_every, system = cache["every_wet"]
+        keep = a2.unknown_of[every_owner] >= 0
+        renumber = np.append(np.where(keep, np.cumsum(keep) - 1, -1), -1)
         assert k2.shape[0] == np.count_nonzero(keep) < m_every
         assert np.array_equal(renumber[np.where(every >= 0, every, m_every)], a2.unknown_of)
         k_every = sp.csr_matrix((system[7], system[6], system[5]), shape=(m_every, m_every))

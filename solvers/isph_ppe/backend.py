@@ -31,7 +31,7 @@ pressure comes out negative dries (no unknown, no constraint), a dry wall that t
 flow would compress wets, and the step's solve is repeated until the split holds (at most
 ``WET_PASSES`` solves).  A dry wall (``dry_walls = "mirrored"``, the default) takes the pressure
 of its nearest fluid particle plus rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition
-dp/dn = rho0 g . n, where that difference is >= 0 (0 under ``"zero"``, and at a ceiling).
+dp/dn = rho0 g . n, where that difference is > 0 (0 under ``"zero"``, and beside or above the fluid).
 
 No artificial viscosity, no density diffusion, no wall contact force and no position clamp:
 what holds the fluid off the walls is the projection (``wall_crossings`` in the metrics counts
@@ -132,8 +132,9 @@ class ISPHPPE(Backend):
         "dry_walls": ("mirrored", "'solved' walls (extrapolated ones are the fluid's already): the pressure of a wall that carries no unknown (dry, or out of the "
                       "fluid's reach) and is no solved wall's dummy: 'zero' or 'mirrored' (its nearest fluid "
                       "particle's plus the hydrostatic difference along the wall's normal, rho0 (g . n)(n . (r_w - r_f)), "
-                      "where that is >= 0: a one-point Neumann condition dp/dn = rho0 g . n, so that a film "
-                      "draining over a dry wall is still held off it)"),
+                      "where that is > 0 (a wall the fluid's weight presses on; 0 beside or above the fluid): a "
+                      "one-point Neumann condition dp/dn = rho0 g . n, so that a film draining over a dry wall is "
+                      "still held off it)"),
         "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
                               "outermost_layer) with only 'fluid' covering a particle, so that a front's tip on a "
                               "floor is free surface, or with 'walls-cover' too (the surface tension's layer)"),
@@ -627,8 +628,9 @@ class _Run:
             # dry_walls = "mirrored": every other wall with fluid in reach takes the pressure of its
             # nearest fluid particle plus the hydrostatic difference along the wall's normal,
             # rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition dp/dn = rho0 g . n (the
-            # particle's column, known or not, and an offset like a dummy's); where that difference
-            # is negative (a ceiling, which would pull the fluid) the wall stays at 0
+            # particle's column, known or not, and an offset like a dummy's), where that difference
+            # is positive: a wall the fluid's weight presses on (a floor, an inclined plate); a wall
+            # beside the fluid (g . n = 0: the tank's sides above the water) or above it stays at 0
             solved = np.zeros(walls.shape[0], dtype=bool)
             solved[first[candidate[nf:]]] = True
             solved[dummies] = True
@@ -642,7 +644,7 @@ class _Run:
             # the hydrostatic difference along the wall's normal: dp/dn = rho0 g . n
             along = np.sum(apart * n, axis=1)[:, None] * n
             mirror_offset = self.wall_density * (gx * along[:, 0] + gy * along[:, 1])
-            supports = mirror_offset >= 0.0
+            supports = mirror_offset > 0.0
             offset = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
             dummies = np.concatenate((dummies, mirrored[supports]))
             partners = np.concatenate((partners, col_of[nearest[has][supports]]))
@@ -658,7 +660,8 @@ class _Run:
         of every wall the split could wet (all of them wet); a pass whose split dries some takes
         the rows and columns of the others (``projection_operators.kept_submatrix``: K = A' W A +
         e P' L_u loses a dry wall's column and its dummies' with it, and nothing else changes), or
-        composes its own where a dummy's split is not its partner's."""
+        composes its own where a dummy's split is not its partner's (and always with mirrored dry
+        walls, whose columns go onto fluid ones)."""
         cache = {} if cache is None else cache
         nl, pos, kind, hk, dt = self.nl, self.pos, self.kind, self.hk, self.dt
         fluid, walls, nf, nw, local, surf, vol, rho0 = self._list_columns()
@@ -682,16 +685,22 @@ class _Run:
             if self.stabilisation > 0.0:
                 cache["morris"] = ops.morris_matrix(pos, kind, self.volume, self.rho0, local,
                                                     np.concatenate((fluid, walls)), nl.start, nl.index, hk)
-            every, _, every_owner, m_every = self._split_columns(surf, np.ones_like(wet), gx, gy, nf, nw,
-                                                                 cache["surface"])
-            cache["every_wet"] = (every, every_owner, m_every, self._composed(cache, every, m_every, vol, rho0))
-        every, every_owner, m_every, system = cache["every_wet"]
-        # the unknowns of the pass among those of every wall wet, in the same order
-        keep = unknown_of[every_owner] >= 0
-        renumber = np.full(m_every + 1, -1, dtype=np.int64)       # the last entry: a known column's
-        renumber[:m_every][keep] = np.arange(np.count_nonzero(keep))
-        if not np.array_equal(renumber[np.where(every >= 0, every, m_every)], unknown_of):
-            system, keep = self._composed(cache, unknown_of, m, vol, rho0), None
+            if not self.mirrored_dry:
+                # (mirrored dry walls put their columns onto fluid ones: no pass is a slice of it)
+                every, _, every_owner, m_every = self._split_columns(surf, np.ones_like(wet), gx, gy, nf, nw,
+                                                                     cache["surface"])
+                cache["every_wet"] = (every, every_owner, m_every, self._composed(cache, every, m_every, vol, rho0))
+        keep = None
+        if "every_wet" in cache:
+            every, every_owner, m_every, system = cache["every_wet"]
+            # the unknowns of the pass among those of every wall wet, in the same order
+            keep = unknown_of[every_owner] >= 0
+            renumber = np.full(m_every + 1, -1, dtype=np.int64)       # the last entry: a known column's
+            renumber[:m_every][keep] = np.arange(np.count_nonzero(keep))
+            if not np.array_equal(renumber[np.where(every >= 0, every, m_every)], unknown_of):
+                keep = None
+        if keep is None:
+            system = self._composed(cache, unknown_of, m, vol, rho0)
         at_ptr, at_idx, at_val, own_ptr, own_rows, k_ptr, k_idx, k_val = system
         gi, gj, gxs, gys = cache["gradient"]
         g_known = np.empty((nf, 2))

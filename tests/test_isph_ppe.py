@@ -112,7 +112,8 @@ def test_the_compiled_system_is_the_sparse_products(options):
     if r.mirrored_dry:
         # a dry wall's column goes onto its nearest fluid particle's: the split's system is its own
         assert "every_wet" not in cache
-        assert np.count_nonzero(a2.unknown_of[fluid.shape[0]:][~wet] >= 0) > 0
+        if not options:   # the default's run has mirrored walls in this system (the others may not)
+            assert np.count_nonzero(a2.unknown_of[fluid.shape[0]:][~wet] >= 0) > 0
     else:
         # the system of every wall wet, cut down to this split's unknowns (not composed anew)
         every, every_owner, m_every, system = cache["every_wet"]

@@ -130,8 +130,9 @@ class ISPHPPE(Backend):
         "wall_constraint": ("full", "'solved' walls: what a wet wall constrains, 'normal' (the fluid's velocity "
                             "normal to the wall face, so that fluid may slide over it; the wall's pressure pushes "
                             "along the normal) or 'full' (the SPH divergence at the wall particle)"),
-        "dry_walls": ("mirrored", "'solved' walls (extrapolated ones are the fluid's already): the pressure of a wall that carries no unknown (dry, or out of the "
-                      "fluid's reach) and is no solved wall's dummy: 'zero' or 'mirrored' (its nearest fluid "
+        "dry_walls": ("mirrored", "'solved' walls (extrapolated ones are the fluid's already): the pressure of a "
+                      "wall that carries no unknown (dry, or out of the fluid's reach) and is no solved wall's "
+                      "dummy: 'zero' or 'mirrored' (its nearest fluid "
                       "particle's plus the hydrostatic difference along the wall's normal, rho0 (g . n)(n . (r_w - r_f)), "
                       "where that is > 0 (a wall the fluid's weight presses on; 0 beside or above the fluid) and the "
                       "particle is within 45 degrees of the wall's normal (the fluid covers the wall): a "
@@ -631,8 +632,10 @@ class _Run:
             # nearest fluid particle plus the hydrostatic difference along the wall's normal,
             # rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition dp/dn = rho0 g . n (the
             # particle's column, known or not, and an offset like a dummy's), where that difference
-            # is positive: a wall the fluid's weight presses on (a floor, an inclined plate); a wall
-            # beside the fluid (g . n = 0: the tank's sides above the water) or above it stays at 0
+            # is positive (a wall the fluid's weight presses on: a floor, an inclined plate; a wall
+            # beside the fluid, g . n = 0, or above it stays at 0) and the fluid covers the wall (the
+            # particle within 45 degrees of its normal: a dry wall ahead of a front, whose nearest
+            # particle is the tip off to one side, would push the tip back)
             solved = np.zeros(walls.shape[0], dtype=bool)
             solved[first[candidate[nf:]]] = True
             solved[dummies] = True
@@ -643,14 +646,10 @@ class _Run:
             mirrored = rest[has]
             n = self.face_normal[walls[mirrored]]
             apart = pos[walls[mirrored]] - pos[nearest[has]]
-            # the hydrostatic difference along the wall's normal: dp/dn = rho0 g . n
-            along = np.sum(apart * n, axis=1)[:, None] * n
-            mirror_offset = self.wall_density * (gx * along[:, 0] + gy * along[:, 1])
-            # and only a wall the fluid covers: its nearest particle within 45 degrees of its normal
-            # (a dry wall ahead of a front, whose nearest particle is the tip off to one side, would
-            # push the tip back)
             normal_part = np.sum(apart * n, axis=1)
-            covered = np.hypot(*(apart - normal_part[:, None] * n).T) <= -normal_part
+            along = normal_part[:, None] * n
+            mirror_offset = self.wall_density * (gx * along[:, 0] + gy * along[:, 1])
+            covered = np.hypot(*(apart - along).T) <= -normal_part
             supports = (mirror_offset > 0.0) & covered
             offset = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
             dummies = np.concatenate((dummies, mirrored[supports]))

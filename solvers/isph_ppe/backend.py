@@ -618,7 +618,8 @@ class _Run:
         col_of[fluid] = np.arange(nf)
         col_of[walls[first]] = nf + np.arange(first.shape[0])
         near = np.empty(first.shape[0])
-        ops.nearest_fluid(pos, self.kind, walls[first], nl.start, nl.index, near)
+        ops.nearest_fluid(pos, self.kind, walls[first], nl.start, nl.index, near,
+                          np.empty(first.shape[0], dtype=np.int64))
         candidate = np.concatenate((~surf, wet[first] & (near < WALL_REACH * self.d)))
         deep = np.flatnonzero(partner >= 0)
         pc_deep = col_of[partner[deep]]
@@ -641,7 +642,7 @@ class _Run:
             solved[dummies] = True
             rest = np.flatnonzero(~solved)
             nearest = np.empty(rest.shape[0], dtype=np.int64)
-            ops.nearest_fluid_particle(pos, self.kind, walls[rest], nl.start, nl.index, nearest)
+            ops.nearest_fluid(pos, self.kind, walls[rest], nl.start, nl.index, np.empty(rest.shape[0]), nearest)
             has = nearest >= 0
             mirrored = rest[has]
             n = self.face_normal[walls[mirrored]]

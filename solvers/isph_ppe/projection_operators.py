@@ -285,24 +285,9 @@ def flag_isolated(pos, rows, start, index, hk, flags):
 
 
 @njit(cache=True, parallel=True)
-def nearest_fluid(pos, kind, rows, start, index, out):
-    """The distance [m] from each row to its nearest fluid neighbour in the list (inf if none)."""
-    for a in prange(rows.shape[0]):
-        i = rows[a]
-        best = np.inf
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if kind[j] != FLUID or j == i:
-                continue
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            best = min(best, dx * dx + dy * dy)
-        out[a] = math.sqrt(best)
-
-
-@njit(parallel=True, cache=True)
-def nearest_fluid_particle(pos, kind, rows, start, index, out):
-    """The particle index of each row's nearest fluid neighbour in the list (-1 if none)."""
+def nearest_fluid(pos, kind, rows, start, index, distance, particle):
+    """Each row's nearest fluid neighbour in the list: its ``distance`` [m] (inf if none) and its
+    ``particle`` index (-1 if none)."""
     for a in prange(rows.shape[0]):
         i = rows[a]
         best = np.inf
@@ -317,7 +302,8 @@ def nearest_fluid_particle(pos, kind, rows, start, index, out):
             if r2 < best:
                 best = r2
                 near = j
-        out[a] = near
+        distance[a] = math.sqrt(best)
+        particle[a] = near
 
 
 # ---------------------------------------------------------------------------------------------

@@ -31,8 +31,7 @@ pressure comes out negative dries (no unknown, no constraint), a dry wall that t
 flow would compress wets, and the step's solve is repeated until the split holds (at most
 ``WET_PASSES`` solves).  A dry wall (``dry_walls = "mirrored"``, the default) takes the pressure
 of its nearest fluid particle plus rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition
-dp/dn = rho0 g . n, where that difference is > 0 and the particle lies within 45 degrees of the
-wall's normal (0 under ``"zero"``, beside or above the fluid, and ahead of a front).
+dp/dn = rho0 g . n, where that difference is > 0 (0 under ``"zero"``, and beside or above the fluid).
 
 No artificial viscosity, no density diffusion, no wall contact force and no position clamp:
 what holds the fluid off the walls is the projection (``wall_crossings`` in the metrics counts
@@ -134,8 +133,7 @@ class ISPHPPE(Backend):
                       "wall that carries no unknown (dry, or out of the fluid's reach) and is no solved wall's "
                       "dummy: 'zero' or 'mirrored' (its nearest fluid "
                       "particle's plus the hydrostatic difference along the wall's normal, rho0 (g . n)(n . (r_w - r_f)), "
-                      "where that is > 0 (a wall the fluid's weight presses on; 0 beside or above the fluid) and the "
-                      "particle is within 45 degrees of the wall's normal (the fluid covers the wall): a "
+                      "where that is > 0 (a wall the fluid's weight presses on; 0 beside or above the fluid): a "
                       "one-point Neumann condition dp/dn = rho0 g . n, so that a film draining over a dry wall is "
                       "still held off it)"),
         "surface_detection": ("fluid", "the Dirichlet rows: the outermost layer (common.surface_tension."
@@ -634,9 +632,7 @@ class _Run:
             # rho0 (g . n)(n . (r_w - r_f)), a one-point Neumann condition dp/dn = rho0 g . n (the
             # particle's column, known or not, and an offset like a dummy's), where that difference
             # is positive (a wall the fluid's weight presses on: a floor, an inclined plate; a wall
-            # beside the fluid, g . n = 0, or above it stays at 0) and the fluid covers the wall (the
-            # particle within 45 degrees of its normal: a dry wall ahead of a front, whose nearest
-            # particle is the tip off to one side, would push the tip back)
+            # beside the fluid, g . n = 0, or above it stays at 0)
             solved = np.zeros(walls.shape[0], dtype=bool)
             solved[first[candidate[nf:]]] = True
             solved[dummies] = True
@@ -650,8 +646,7 @@ class _Run:
             normal_part = np.sum(apart * n, axis=1)
             along = normal_part[:, None] * n
             mirror_offset = self.wall_density * (gx * along[:, 0] + gy * along[:, 1])
-            covered = np.hypot(*(apart - along).T) <= -normal_part
-            supports = (mirror_offset > 0.0) & covered
+            supports = mirror_offset > 0.0
             offset = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
             dummies = np.concatenate((dummies, mirrored[supports]))
             partners = np.concatenate((partners, col_of[nearest[has][supports]]))

@@ -626,6 +626,7 @@ class _Run:
         dummies = deep[ok]
         partners = pc_deep[ok]
         rel = pos[walls[dummies]] - pos[partner[dummies]]
+        offset = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
         if self.mirrored_dry:
             # dry_walls = "mirrored": every other wall with fluid in reach takes the pressure of its
             # nearest fluid particle plus the hydrostatic difference along the wall's normal,
@@ -647,11 +648,10 @@ class _Run:
             along = normal_part[:, None] * n
             mirror_offset = self.wall_density * (gx * along[:, 0] + gy * along[:, 1])
             supports = mirror_offset > 0.0
-            offset = self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
             dummies = np.concatenate((dummies, mirrored[supports]))
             partners = np.concatenate((partners, col_of[nearest[has][supports]]))
-            return first, candidate, dummies, partners, np.concatenate((offset, mirror_offset[supports]))
-        return first, candidate, dummies, partners, self.wall_density * (gx * rel[:, 0] + gy * rel[:, 1])
+            offset = np.concatenate((offset, mirror_offset[supports]))
+        return first, candidate, dummies, partners, offset
 
     def _assemble_compiled(self, vstar, gf, wet, cache=None):
         """The step's system with solved walls (the default; with ``wall_constraint = "normal"``

@@ -7,9 +7,11 @@ can be cached (the symbol is resolved when the cached code is loaded, not baked
 in as an address, as a ctypes function pointer would be).
 """
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
+
+from .compiled import compiled
 
 _CLOCK_MONOTONIC = 1
 
@@ -31,7 +33,7 @@ def _monotonic_ns(typingctx):
     return types.int64(), codegen
 
 
-@njit(cache=True)
+@compiled()
 def now_ns():
     """Monotonic wall-clock time [ns]."""
     return _monotonic_ns()

@@ -9,19 +9,20 @@ starts, and stays, at its reference density there.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 from .kernels import PAIR_SUM, dw_m4
 
 
-@njit(cache=True)
+@compiled()
 def continuity_pair(m_j, dwdr, r, dvx, dvy, dx, dy):
     """m_b v_ab . grad_a W_ab = m_b W'(r) (v_ab . r_ab) / r."""
     return m_j * dwdr / r * (dvx * dx + dvy * dy)
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def continuity_rate(pos, vel, mass, kind, rows, start, index, hk, drho):
     """Writes d rho / dt into the rows given (the fluid rows) of ``drho``."""
     support2 = 4.0 * hk * hk

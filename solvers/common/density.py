@@ -12,12 +12,13 @@ lie in the skin): the hydrostatic tank at 40 after 2 s ran the summation at
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
+from .compiled import compiled
 from .kernels import PAIR_SUM, SIGMA_2D, m4_shape
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def summation_density(pos, mass, rows, start, index, hk, rho):
     inv_h = 1.0 / hk
     cw = SIGMA_2D / (hk * hk)
@@ -35,7 +36,7 @@ def summation_density(pos, mass, rows, start, index, hk, rho):
         rho[i] = mass[i] * w0 + cw * s
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def shepard_average(pos, mass, rho, f, rows, start, index, hk, out):
     """Kernel (Shepard) average of ``f`` on the rows given, self, fluid and wall
     neighbours included:  <f>_a = sum_b V_b f_b W_ab / sum_b V_b W_ab,  V = m / rho.

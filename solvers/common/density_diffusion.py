@@ -27,13 +27,14 @@ zero.  ``h`` here is the kernel scale h_k.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 from .kernels import PAIR_SUM, SIGMA_2D, dw_m4, m4_slope
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def renormalised_density_gradient(pos, mass, rho, kind, rows, start, index, hk, grad):
     """<grad rho>^L [kg m^-4] of the rows given (the fluid rows) into ``grad`` (N, 2)."""
     inv_h = 1.0 / hk
@@ -78,7 +79,7 @@ def renormalised_density_gradient(pos, mass, rho, kind, rows, start, index, hk, 
         grad[i, 1] = gy
 
 
-@njit(cache=True)
+@compiled()
 def diffusion_pair(m_j, rho_i, rho_j, dwdr, r, dx, dy, gx, gy, use_gradient):
     """psi_ab . grad_a W_ab V_b (without the factor delta h c0); (gx, gy) = <grad rho>^L_a + <grad rho>^L_b."""
     f = m_j / rho_j * dwdr / r                # grad_a W_ab V_b = f r_ab
@@ -88,7 +89,7 @@ def diffusion_pair(m_j, rho_i, rho_j, dwdr, r, dx, dy, gx, gy, use_gradient):
     return psi_r * f
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def add_density_diffusion(pos, mass, rho, kind, rows, start, index, hk, delta, c0, grad, use_gradient, drho):
     """Adds D_a [kg m^-3 s^-1] to the rows given (the fluid rows) of ``drho``.  ``grad`` is read
     only when ``use_gradient`` (Antuono et al. 2010); otherwise Molteni & Colagrossi (2009)."""

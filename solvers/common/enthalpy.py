@@ -22,7 +22,9 @@ columns T_s, dT, c_s, c_l, L (see :func:`pack_properties`); a particle that
 does not solidify has L = 0 and c_s = c_l.
 """
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from .compiled import compiled
 
 T_SOLIDUS, MUSHY, C_SOLID, C_LIQUID, LATENT = range(5)
 
@@ -42,7 +44,7 @@ def pack_properties(freezing_point, mushy_interval, c_solid, c_liquid, latent_he
     return out
 
 
-@njit(cache=True)
+@compiled()
 def enthalpy_of(T, p):
     """h(T) [J kg-1] for one particle's property row ``p``."""
     Ts, dT, cs, cl, L = p[0], p[1], p[2], p[3], p[4]
@@ -56,7 +58,7 @@ def enthalpy_of(T, p):
     return (L / dT + cm) * (T - Ts)          # dT > 0 here (T_s < T < T_l)
 
 
-@njit(cache=True)
+@compiled()
 def temperature_of(h, p):
     """T(h) [K], the inverse of :func:`enthalpy_of` (T_m on the plateau when dT = 0)."""
     Ts, dT, cs, cl, L = p[0], p[1], p[2], p[3], p[4]
@@ -71,7 +73,7 @@ def temperature_of(h, p):
     return Ts
 
 
-@njit(cache=True)
+@compiled()
 def liquid_fraction_of(h, p):
     """Liquid fraction f in [0, 1]."""
     hl = p[4] + 0.5 * (p[2] + p[3]) * p[1]
@@ -82,7 +84,7 @@ def liquid_fraction_of(h, p):
     return h / hl
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def update_state(h, props, conducting, T, f):
     """T and f of every conducting particle from its enthalpy (others untouched)."""
     for i in prange(h.shape[0]):
@@ -91,7 +93,7 @@ def update_state(h, props, conducting, T, f):
             f[i] = liquid_fraction_of(h[i], props[i])
 
 
-@njit(cache=True)
+@compiled()
 def enthalpies(T, props):
     """h(T) of every particle."""
     out = np.empty(T.shape[0])

@@ -13,7 +13,9 @@ The inverse, :func:`tait_density`, gives the density belonging to a pressure
 """
 import math
 
-from numba import njit, prange
+from numba import prange
+
+from .compiled import compiled
 
 
 TAIT_GAMMA = 7.0
@@ -30,7 +32,7 @@ def free_fall_speed(gravity: float, height: float) -> float:
     return math.sqrt(2.0 * gravity * height) if gravity > 0.0 and height > 0.0 else 0.0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def tait_pressure(rho, rho0, b, rows, gamma, p):
     """Writes p = B_a ((rho_a/rho0_a)^gamma - 1) into the rows given (the fluid rows; B per particle)."""
     for a in prange(rows.shape[0]):
@@ -38,7 +40,7 @@ def tait_pressure(rho, rho0, b, rows, gamma, p):
         p[i] = b[i] * ((rho[i] / rho0[i]) ** gamma - 1.0)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def tait_density(p, rho0, b, rows, gamma, rho):
     """The inverse on the rows given (wall rows): rho = rho0 (1 + p / B)^(1/gamma).  A tension
     beyond -B (which no density can give) is held at rho = 1e-3 rho0, so that p / rho^2 stays finite."""

@@ -9,13 +9,14 @@ particle diameters.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 from .kernels import PAIR_SUM, m4_shape
 
 
-@njit(cache=True, fastmath=PAIR_SUM)
+@compiled(fastmath=PAIR_SUM)
 def centroid_shift(pos, start, index, i, hk):
     """(sum_b W_ib (r_b - r_i), sum_b W_ib) over particle i's neighbourhood (itself,
     fluid and wall neighbours), in units of sigma / h_k^2 (they cancel in the
@@ -36,7 +37,7 @@ def centroid_shift(pos, start, index, i, hk):
     return sx, sy, sw
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def centroid_offset(pos, rows, start, index, hk, out):
     """|r_a - r_g|a| [m] of the rows given (the fluid rows)."""
     for a in prange(rows.shape[0]):
@@ -45,7 +46,7 @@ def centroid_offset(pos, rows, start, index, hk, out):
         out[i] = math.sqrt(sx * sx + sy * sy) / sw
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def flag_surface(offset, kind, threshold, flags):
     for i in prange(offset.shape[0]):
         flags[i] = 1 if (kind[i] == FLUID and offset[i] > threshold) else 0

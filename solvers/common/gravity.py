@@ -8,10 +8,10 @@ through a fluid at rest; a case may ask for it to be ramped in over
 """
 import math
 
-from numba import njit
+from .compiled import compiled
 
 
-@njit(cache=True)
+@compiled()
 def gravity_factor(t, ramp):
     """The factor g(t)/g (1 for ``ramp`` <= 0 or t >= ramp)."""
     if ramp <= 0.0 or t >= ramp:

@@ -53,8 +53,9 @@ energy bookkeeping.  Units: W m-1 (2D, per unit depth).
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
+from .compiled import compiled
 from .kernels import SIGMA_2D, m4_slope
 
 FORM_HARMONIC = 0
@@ -63,7 +64,7 @@ FORM_KIRCHHOFF = 2
 FORMS = {"kirchhoff": FORM_KIRCHHOFF, "harmonic": FORM_HARMONIC, "seed": FORM_SEED}
 
 
-@njit(cache=True)
+@compiled()
 def kirchhoff(T, k_s, k_l, T_s, dT):
     """Phi(T) = int_{T_s}^T k dT' [W m-1] for k = k_s (T <= T_s), k_l (T >= T_s + dT),
     linear in between."""
@@ -75,7 +76,7 @@ def kirchhoff(T, k_s, k_l, T_s, dT):
     return k_s * x + 0.5 * (k_l - k_s) * x * x / dT
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def conduction_rate(pos, mass, rho, k, c, T, conducting, wall_active, wall_fixed, rows, start, index, hk, form,
                     law, phi, k_s, k_l, props, q, q_fixed, q_insulated):
     """``law[i]``: material index (-1 on a wall row without properties of its own);

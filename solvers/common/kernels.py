@@ -18,7 +18,8 @@ uses h_k only.
 import math
 
 import numpy as np
-from numba import njit
+
+from .compiled import compiled
 
 SIGMA_2D = 10.0 / (7.0 * math.pi)
 SUPPORT_CONVENTIONS = ("2h", "h")
@@ -27,7 +28,9 @@ SUPPORT_CONVENTIONS = ("2h", "h")
 #: LLVM vectorise the sum over a particle's neighbours (four pairs at a time with AVX2).
 #: The sum is then taken in another order than the list's: the result differs at the
 #: rounding level (1e-16 relative), is the same from run to run and at any thread count
-#: (each particle's sum is one thread's), and may differ on a CPU with wider vectors.  No
+#: (each particle's sum is one thread's), and may differ on a CPU with wider vectors.  The
+#: helpers a pair loop calls (``m4_slope``, ...) state their own ``fastmath`` (off), so the
+#: flag does not spread to them (``common.compiled``).  No
 #: other liberty is taken (no ``nnan``/``ninf``: a blow-up's NaN still propagates and is
 #: caught).  Measured on this 2-core machine (hydrostatic tank at 40 after 2 s, per listed
 #: pair and thread): summation 4.2 -> 2.9 ns, pressure force 8.2 -> 3.7 ns.
@@ -49,7 +52,7 @@ def kernel_scale(h: float, support: str) -> float:
 # what the pair loops want (the pieces of a neighbour's q are not predictable).
 # The pair loops take q = r * (1 / h_k) and the normalisations once per call.
 
-@njit(cache=True)
+@compiled()
 def m4_shape(q):
     """W(r) h_k^2 / sigma  (dimensionless)."""
     a = max(2.0 - q, 0.0)
@@ -57,7 +60,7 @@ def m4_shape(q):
     return 0.25 * a * a * a - b * b * b
 
 
-@njit(cache=True)
+@compiled()
 def m4_slope(q):
     """dW/dr h_k^3 / sigma  (dimensionless, <= 0)."""
     a = max(2.0 - q, 0.0)
@@ -65,13 +68,13 @@ def m4_slope(q):
     return 3.0 * b * b - 0.75 * a * a
 
 
-@njit(cache=True)
+@compiled()
 def w_m4(r, hk):
     """Kernel value W(r) [m^-2]."""
     return SIGMA_2D / (hk * hk) * m4_shape(r / hk)
 
 
-@njit(cache=True)
+@compiled()
 def dw_m4(r, hk):
     """Radial derivative dW/dr [m^-3] (<= 0).  grad_a W_ab = dW/dr * r_ab / |r_ab|."""
     return SIGMA_2D / (hk * hk * hk) * m4_slope(r / hk)
@@ -89,25 +92,25 @@ TC_NORM = 1.0 + (10.0 / 7.0) * (4.0 / 405.0)
 _INV_TC_NORM = 1.0 / TC_NORM
 
 
-@njit(cache=True)
+@compiled()
 def tc_slope(q):
     """The Thomas-Couchman dW/dr h_k^3 / sigma, normalised by TC_NORM (m4_slope(2/3) = -1)."""
     return (m4_slope(q) if q >= 2.0 / 3.0 else -1.0) * _INV_TC_NORM
 
 
-@njit(cache=True)
+@compiled()
 def dw_m4_tc(r, hk):
     """Thomas-Couchman radial derivative [m^-3], normalised by TC_NORM (<= 0)."""
     return SIGMA_2D / (hk * hk * hk) * tc_slope(r / hk)
 
 
-@njit(cache=True)
+@compiled()
 def pressure_slope(q, grad_mode):
     """The kernel slope of a pressure force: 0 = M4, 1 = Thomas-Couchman."""
     return tc_slope(q) if grad_mode == 1 else m4_slope(q)
 
 
-@njit(cache=True)
+@compiled()
 def lattice_kernel_sum(spacing, hk):
     """sum_b d^2 W(r_ab) over an infinite square lattice of spacing d, self included.
 

@@ -30,9 +30,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID, WALL
+from .compiled import compiled
 from .step_checks import STATUS_LEFT_DOMAIN, STATUS_NONFINITE, STATUS_OK, outside_bounds
 
 #: cells per list radius along each axis: cells of radius / 2, so a particle's
@@ -43,7 +44,7 @@ CELLS_PER_RADIUS = 2
 GATHER_CHUNKS = 64
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _grid(pos, cell):
     """(xmin, ymin, 1/cell, nx, ny) of the cell grid covering ``pos``."""
     xmin = pos[0, 0]
@@ -59,12 +60,12 @@ def _grid(pos, cell):
     return xmin, ymin, inv, int((xmax - xmin) * inv) + 1, int((ymax - ymin) * inv) + 1
 
 
-@njit(cache=True)
+@compiled()
 def _cell(x, y, xmin, ymin, inv, nx, ny):
     return min(int((x - xmin) * inv), nx - 1), min(int((y - ymin) * inv), ny - 1)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _cells(pos, xmin, ymin, inv, nx, ny):
     """The cell of every particle (row-major index)."""
     cid = np.empty(pos.shape[0], np.int64)
@@ -74,7 +75,7 @@ def _cells(pos, xmin, ymin, inv, nx, ny):
     return cid
 
 
-@njit(cache=True)
+@compiled()
 def _bin(pos, cid, mask, ncells):
     """Counting sort of the particles with ``mask`` set by cell (``cid``): (cstart, order,
     xs, ys); the particles of cell c are order[cstart[c]:cstart[c + 1]], and xs, ys their
@@ -102,7 +103,7 @@ def _bin(pos, cid, mask, ncells):
     return counts, order, xs, ys
 
 
-@njit(cache=True)
+@compiled()
 def _count(xi, yi, cx, cy, reach, nx, ny, cstart, xs, ys, r2):
     """(how many candidates of the cells around (cx, cy) lie closer than sqrt(r2), how
     many candidates there are)."""
@@ -120,7 +121,7 @@ def _count(xi, yi, cx, cy, reach, nx, ny, cstart, xs, ys, r2):
     return k, c
 
 
-@njit(cache=True)
+@compiled()
 def _gather(i, xi, yi, cx, cy, reach, nx, ny, cstart, order, xs, ys, r2, buf):
     """The neighbours of i into ``buf`` (returns how many).  Branch-free: every candidate
     is written at the next free slot and the slot advances only for a neighbour (a test
@@ -140,7 +141,7 @@ def _gather(i, xi, yi, cx, cy, reach, nx, ny, cstart, order, xs, ys, r2, buf):
     return k
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def build_neighbour_list(pos, kind, radius):
     """Verlet list of all pairs closer than ``radius`` (no wall-wall pair): (start, index).
 
@@ -214,13 +215,13 @@ def build_neighbour_list(pos, kind, radius):
     return count, index
 
 
-@njit(cache=True)
+@compiled()
 def fluid_rows(kind):
     """The indices of the fluid particles (int32, ascending)."""
     return np.flatnonzero(kind == FLUID).astype(np.int32)
 
 
-@njit(cache=True)
+@compiled()
 def wall_rows(kind, start):
     """The indices of the wall particles with at least one (fluid) neighbour in the list."""
     n = kind.shape[0]
@@ -233,13 +234,13 @@ def wall_rows(kind, start):
     return out[:m].copy()
 
 
-@njit(cache=True)
+@compiled()
 def all_rows(kind, which):
     """The indices of the particles of kind ``which`` (int32, ascending)."""
     return np.flatnonzero(kind == which).astype(np.int32)
 
 
-@njit(cache=True)
+@compiled()
 def cell_order(pos, cell):
     """A permutation that sorts particles by cell (row-major), for memory locality."""
     xmin, ymin, inv, nx, ny = _grid(pos, cell)
@@ -248,7 +249,7 @@ def cell_order(pos, cell):
     return order.astype(np.int64)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def max_displacement(pos, ref, rows):
     """Largest distance a particle of ``rows`` has moved from ``ref`` (inf if any is non-finite)."""
     m2 = 0.0
@@ -265,7 +266,7 @@ def max_displacement(pos, ref, rows):
     return math.inf if bad > 0 else math.sqrt(m2)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def nearest_within(points, mask, queries, radius):
     """For each query point, the index of the nearest of the ``points`` with ``mask`` set
     within ``radius`` (-1 if none; a query with a NaN coordinate gets -1).  One sort of
@@ -309,7 +310,7 @@ def nearest_within(points, mask, queries, radius):
     return out
 
 
-@njit(cache=True)
+@compiled()
 def with_rows(nl, kind):
     """The list with its rows recomputed for new particle kinds and the pairs kept: right
     when the pairs were searched with kinds that did not change (``pair_kind``: a thermal
@@ -338,7 +339,7 @@ class NeighbourList(NamedTuple):
     pair_kind: np.ndarray  # (N,) int8: the kinds the pairs were searched with (see build_list)
 
 
-@njit(cache=True)
+@compiled()
 def build_list(pos, kind, radius, pair_kind=None):
     """A :class:`NeighbourList` of the particles at ``pos``: rows from ``kind``, pairs
     searched with ``pair_kind`` (default ``kind``).  A thermal run searches with
@@ -350,7 +351,7 @@ def build_list(pos, kind, radius, pair_kind=None):
     return NeighbourList(start, index, fluid_rows(kind), wall_rows(kind, start), pos.copy(), radius, pk)
 
 
-@njit(cache=True)
+@compiled()
 def refresh(nl, pos, kind, skin, bounds):
     """Keep a Verlet list valid: rebuild it if some fluid particle moved more than skin/2
     since the last build (the list's radius is support + skin); refuse non-finite

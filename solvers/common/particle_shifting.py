@@ -17,12 +17,13 @@ correction; with D proportional to |v| dt the shift is a fraction of a step's tr
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
+from .compiled import compiled
 from .kernels import SIGMA_2D, m4_slope
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def shift_particles(pos, vel, mass, rho, surf, rows, start, index, hk, coefficient, dt, grad):
     """Shift the rows given (the fluid rows) as in the module notes; ``surf`` flags surface
     particles (not shifted); ``grad`` (N, 2) is a work array (grad C).  Returns the largest

@@ -9,17 +9,18 @@ rows) are written.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
+from .compiled import compiled
 from .kernels import PAIR_SUM, SIGMA_2D, dw_m4, dw_m4_tc, lattice_kernel_sum, pressure_slope
 
 
-@njit(cache=True)
+@compiled()
 def kernel_gradient(r, hk, grad_mode):
     return dw_m4_tc(r, hk) if grad_mode == 1 else dw_m4(r, hk)
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def pressure_acceleration(pos, mass, p_over_rho2, rows, start, index, hk, grad_mode, acc):
     """The acceleration of the rows given (the fluid rows) from ``p_over_rho2`` = p / rho^2
     of every particle (fluid and wall neighbours) [m^5 kg^-1 s^-2] (the caller forms it once
@@ -48,7 +49,7 @@ def pressure_acceleration(pos, mass, p_over_rho2, rows, start, index, hk, grad_m
         acc[i, 1] = cdw * ay
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def pressure_over_density2(p, rho, rows, out):
     """out = p / rho^2 on the rows given."""
     for a in prange(rows.shape[0]):
@@ -56,7 +57,7 @@ def pressure_over_density2(p, rho, rows, out):
         out[i] = p[i] / (rho[i] * rho[i])
 
 
-@njit(cache=True)
+@compiled()
 def lattice_gradient_moment(spacing, hk, grad_mode):
     """M = -sum_b V_b x_ab^2 W'(r_ab) / r_ab over an infinite square lattice of spacing d,
     V_b = d^2 / (the lattice kernel sum), i.e. the factor by which the SPH gradient of a

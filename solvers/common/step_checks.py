@@ -9,9 +9,10 @@ messages by the backend.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -21,7 +22,7 @@ STATUS_LEFT_DOMAIN = 3
 ENERGY_MARGIN = 0.1
 
 
-@njit(cache=True)
+@compiled()
 def outside_bounds(pos, kind, bounds):
     """True if some fluid particle lies outside (xmin, xmax, ymin, ymax) = ``bounds``."""
     for i in range(pos.shape[0]):
@@ -30,7 +31,7 @@ def outside_bounds(pos, kind, bounds):
     return False
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def fluid_stats(pos, vel, mass, rows, bounds):
     """(kinetic energy [J m-1], largest speed [m s-1], all finite, all inside the bounds)
     over the rows given (the fluid rows)."""

@@ -82,9 +82,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 from .free_surface import centroid_shift
 from .kernels import dw_m4, dw_m4_tc, w_m4
 from .neighbours import build_neighbour_list
@@ -140,14 +141,14 @@ def capillary_work(on: bool, n: int, gamma, mode: int = MODE_LAYER, threshold: f
                      side=np.full((m, 2), -1, dtype=np.int64))
 
 
-@njit(cache=True)
+@compiled()
 def surface_layer(pos, kind, rows, start, index, hk, threshold, flags, normal):
     """:func:`outermost_layer` with walls covering: the layer of the surface tension, whose
     contact line is the walls' business."""
     outermost_layer(pos, kind, rows, start, index, hk, threshold, True, flags, normal)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def outermost_layer(pos, kind, rows, start, index, hk, threshold, walls_cover, flags, normal):
     """Flag the outermost layer of fluid particles and give each fluid particle
     its outward unit normal (zero where the centroid offset vanishes).
@@ -196,7 +197,7 @@ def outermost_layer(pos, kind, rows, start, index, hk, threshold, walls_cover, f
             flags[i] = 1
 
 
-@njit(cache=True)
+@compiled()
 def _parabola_curvature(xi, eta, m):
     """Least-squares eta = a + b xi + c xi^2 through m points; returns
     (ok, a, b, kappa0) with kappa0 > 0 for a surface bending away from +eta."""
@@ -227,7 +228,7 @@ def _parabola_curvature(xi, eta, m):
     return True, a, b, -2.0 * c / (1.0 + b * b) ** 1.5
 
 
-@njit(cache=True)
+@compiled()
 def fit_curvature(xi, eta, m, fit_radius):
     """Signed curvature [1/m] of the points (xi, eta), k < m, given in the frame of
     the particle at the origin with eta along its outward normal.
@@ -298,7 +299,7 @@ def fit_curvature(xi, eta, m, fit_radius):
     return (1.0 / radius if cy < 0.0 else -1.0 / radius), 0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa, fit_status, length):
     """Signed curvature of every flagged surface particle (0 elsewhere), and the
     length of surface each one stands for.
@@ -348,7 +349,7 @@ def surface_curvature(pos, kind, flags, normal, start, index, fit_radius, kappa,
             length[i] = arc / (m - 1)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work):
     """One pass of kernel-weighted averaging of the fitted curvature over the
     surface particle and its surface neighbours (those with a fit: isolated
@@ -379,7 +380,7 @@ def smooth_curvature(pos, kind, flags, fit_status, start, index, hk, kappa, work
         kappa[i] = work[i]
 
 
-@njit(cache=True)
+@compiled()
 def surface_curvature_field(pos, kind, rows, start, index, hk, threshold, fit_radius, smoothing,
                             flags, normal, kappa, fit_status, length):
     """The whole surface-tension geometry of one step: the surface layer and its
@@ -420,7 +421,7 @@ def surface_curvature_field(pos, kind, rows, start, index, hk, threshold, fit_ra
         length[idx[a]] = sub_length[a]
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
     """a_i = -gamma_i kappa_i l_i n_i / m_i on surface particles, 0 elsewhere (m s-2):
     the pressure jump p_l = gamma kappa on the length l_i of surface the particle
@@ -434,7 +435,7 @@ def laplace_acceleration(kind, flags, normal, kappa, length, gamma, mass, acc):
             acc[i, 1] = -f * normal[i, 1]
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, rows, start, index, hk, grad_mode, acc):
     """The Laplace pressure as the pressure of the missing gas side, in the
     solver's own pressure operator: a_i = (2 p_l,i / rho_i) sum_j (m_j/rho_j) grad_i W_ij.
@@ -476,7 +477,7 @@ def kernel_gradient_acceleration(pos, kind, flags, kappa, gamma, mass, rho, rows
         acc[i, 1] = 2.0 * pl / rho[i] * gy
 
 
-@njit(cache=True, inline="always")
+@compiled(inline="always")
 def _local_laplace_pressure(pos, kind, flags, kappa, gamma, start, index, hk, i):
     """p_l,i = gamma_i times the kernel average of the fitted curvature of the surface-layer
     particles (``flags``) within i's support, i itself included [Pa]; 0 with none."""
@@ -500,7 +501,7 @@ def _local_laplace_pressure(pos, kind, flags, kappa, gamma, start, index, hk, i)
     return gamma[i] * sk / sw if sw > 0.0 else 0.0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def local_laplace_pressure(pos, kind, flags, kappa, gamma, rows, start, index, hk, out):
     """The local Laplace pressure p_l [Pa] of :func:`kernel_gradient_acceleration` at each of
     ``rows`` (into ``out``), from the surface layer ``flags`` and its fitted ``kappa``."""
@@ -508,13 +509,13 @@ def local_laplace_pressure(pos, kind, flags, kappa, gamma, rows, start, index, h
         out[a] = _local_laplace_pressure(pos, kind, flags, kappa, gamma, start, index, hk, rows[a])
 
 
-@njit(cache=True)
+@compiled()
 def _layer_rows(kind, flags):
     """The fluid rows of the outermost layer (int32)."""
     return np.flatnonzero((kind == FLUID) & (flags != 0)).astype(np.int32)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def surface_chain(pos, kind, flags, normal, start, index, hk, side):
     """The surface polygon of the outermost layer: for every layer particle, its nearest
     layer neighbour ahead along the tangent t = (-n_y, n_x) (``side[i, 0]``) and behind
@@ -548,7 +549,7 @@ def surface_chain(pos, kind, flags, normal, start, index, hk, side):
                 side[i, 1] = j
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mass, hk, ends, support_normal, acc):
     """a_i = -(1/m_i) d(gamma P)/dr_i, P the length of the surface polygon (per unit depth;
     where a third particle names i, i has three edges and P is the length of that edge graph).
@@ -659,7 +660,7 @@ def surface_energy_acceleration(pos, kind, flags, side, start, index, gamma, mas
         acc[i, 1] = fy / mass[i]
 
 
-@njit(cache=True)
+@compiled()
 def remove_net_force(kind, flags, mass, acc):
     """Subtract the net capillary force, shared equally among the fluid particles
     that carry one (the surface layer with ``layer``; every particle with a
@@ -697,7 +698,7 @@ def capillary_dt_limit(rho, gamma, hk):
     return 0.25 * math.sqrt(rho * hk ** 3 / (2.0 * math.pi * gamma))
 
 
-@njit(cache=True)
+@compiled()
 def capillary_acceleration(pos, kind, mass, rho, nl, hk, grad_mode, cap):
     """The capillary acceleration of the surface layer at ``pos`` into ``cap.acc``, by
     ``cap.mode`` (``nl``: the ``common.neighbours.NeighbourList``; ``grad_mode``: the
@@ -719,7 +720,7 @@ def capillary_acceleration(pos, kind, mass, rho, nl, hk, grad_mode, cap):
         remove_net_force(kind, cap.flags, mass, cap.acc)
 
 
-@njit(cache=True)
+@compiled()
 def fit_frame_curvature(pos, kind, nl, hk, cap):
     """The fitted curvature of the surface layer (``cap.kappa``), for an output frame."""
     surface_curvature_field(pos, kind, nl.fluid, nl.start, nl.index, hk, cap.threshold, cap.fit_radius,

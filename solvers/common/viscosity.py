@@ -28,13 +28,14 @@ times larger (RMS 0.0088 against 0.0025 sqrt(gH) at 20), while the pressure is u
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 from .kernels import PAIR_SUM, SIGMA_2D, m4_slope
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def viscous_acceleration(pos, vel, mass, rho, mu, kind, rows, start, index, hk, av_alpha, av_c, acc):
     """Writes the viscous (+ artificial) acceleration of the rows given (the fluid rows) into ``acc``.
 

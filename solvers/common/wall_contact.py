@@ -39,13 +39,14 @@ every result carries the momentum the walls took this way.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
+from .compiled import compiled
 from .kernels import SIGMA_2D, m4_shape, m4_slope
 from ..interface import FLUID
 
 
-@njit(cache=True)
+@compiled()
 def _moved_out(x, y, faces, contact, depth):
     """r' of the module notes: (x, y) moved out to ``contact`` [m] from every face it is
     closer to (faces: (F, 6) start x, y, end x, y, unit normal into the fluid; a face
@@ -67,7 +68,7 @@ def _moved_out(x, y, faces, contact, depth):
     return px, py
 
 
-@njit(cache=True)
+@compiled()
 def _violation(i, pos, mass, kind, rho0, start, index, hk, faces, contact, depth):
     """(C_i, grad rho_w(r_i) x, y [kg m-4]) of fluid row i; C_i = 0 (and no gradient) where
     r'_i = r_i."""
@@ -100,7 +101,7 @@ def _violation(i, pos, mass, kind, rho0, start, index, hk, faces, contact, depth
     return SIGMA_2D / (hk * hk) * (sw - sq) / rho0[i], cdw * gx, cdw * gy
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def project_wall_contact(pos, mass, kind, rho0, rows, start, index, hk, faces, contact, depth, tol):
     """One Newton step on every violated contact constraint C_a > 0 (module notes) of the
     rows given (fluid rows; their neighbour lists hold the walls near them).
@@ -132,7 +133,7 @@ def project_wall_contact(pos, mass, kind, rho0, rows, start, index, hk, faces, c
     return cmax, over, jx, jy, moved
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def contact_acceleration(pos, mass, kind, rho0, rows, start, index, hk, faces, contact, depth, c2, acc):
     """The same constraint as a penalty for an explicit (weakly compressible) scheme: the
     wall's contact pressure is that of the equation of state at the compression C_a,

@@ -11,13 +11,14 @@ g = 0 for a plain kernel-weighted mean).  A wall with no fluid neighbour gets 0.
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
 from ..interface import FLUID
+from .compiled import compiled
 from .kernels import PAIR_SUM, m4_shape
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def extrapolate_wall_pressure(pos, kind, p, rho, rho_scale, rows, start, index, hk, gx, gy, out):
     """Writes p_w into the rows given (wall rows: ``neighbours.wall_rows``, the walls with a
     fluid neighbour), from their fluid neighbours (a wall list holds fluid only, but a
@@ -40,7 +41,7 @@ def extrapolate_wall_pressure(pos, kind, p, rho, rho_scale, rows, start, index, 
         out[i] = sp / sw if sw > 0.0 else 0.0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def keep_off_wall_faces(pos, rows, faces, clearance, depth):
     """Safety net against wall penetration (off by default in both backends since the
     wall-contact constraint, ``common.wall_contact``, holds the fluid): a fluid particle closer than
@@ -76,7 +77,7 @@ def keep_off_wall_faces(pos, rows, faces, clearance, depth):
     return moved
 
 
-@njit(cache=True)
+@compiled()
 def stop_velocity_into_walls(pos_before, pos, vel, rows):
     """After :func:`keep_off_wall_faces` (``pos_before``: the positions before it): a
     particle it moved loses the part of its velocity pointing back into the wall (along

@@ -72,15 +72,16 @@ Options (see the backend's documentation for measured effects):
 Returns the number of iterations done, the final max error and whether the
 loop converged; the caller stops the run when it did not.
 """
-from numba import njit, prange
+from numba import prange
 
+from ..common.compiled import compiled
 from ..common.density import summation_density
 from ..common.pressure_gradient import pressure_acceleration
 from ..common.wall_contact import project_wall_contact
 from ..common.walls import extrapolate_wall_pressure
 
 
-@njit(cache=True)
+@compiled()
 def _interior_mean_ratio(rho, rho0, deficit, surf, fluid):
     """Mean of (rho + deficit) / rho0 over the non-surface fluid rows (1 if there are none)."""
     s = 0.0
@@ -93,7 +94,7 @@ def _interior_mean_ratio(rho, rho0, deficit, surf, fluid):
     return s / c if c > 0 else 1.0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _errors(rho, rho0, target, deficit, surf, surface_mode, mean_ratio, one_sided, fluid, err, pr2):
     """Relative density error e of the fluid rows into ``err``, and the correction's
     pressure over density squared, rho0 e / rho^2, into ``pr2``; returns max |e| over
@@ -118,7 +119,7 @@ def _errors(rho, rho0, target, deficit, surf, surface_mode, mean_ratio, one_side
     return emax
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _wall_pressure(werr, rho0, rho, one_sided, walls, pr2):
     """The walls' rho0 e / rho^2 from their extrapolated error."""
     for a in prange(walls.shape[0]):
@@ -129,7 +130,7 @@ def _wall_pressure(werr, rho0, rho, one_sided, walls, pr2):
         pr2[i] = rho0[i] * e / (rho[i] * rho[i])
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid):
     for a in prange(fluid.shape[0]):
         i = fluid[a]
@@ -138,7 +139,7 @@ def _displace(pos, acc, coef, rho0, err, pressure, pcoef, fluid):
         pressure[i] += pcoef * rho0[i] * err[i]
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def relax_deficit(rho, rho0, fluid, tol, deficit, constraint):
     """Kernel-deficit compensation, after a step: the stored deficit of a particle
     never exceeds what it lacks of rho0 (1 + tol), so it fades once the
@@ -151,7 +152,7 @@ def relax_deficit(rho, rho0, fluid, tol, deficit, constraint):
         deficit[i] = min(deficit[i], max(rho0[i] * (1.0 + tol) - rho_sum, 0.0))
 
 
-@njit(cache=True)
+@compiled()
 def correct_density(pos, mass, kind, rho0, rho, deficit, surf, nl, hk, alpha, dt,
                     tol, min_iterations, max_iterations, one_sided, surface_mode,
                     grad_mode, gx, gy, rate_limit, faces, contact, depth, target, err, werr, pr2, acc, pressure,

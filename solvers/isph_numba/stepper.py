@@ -37,9 +37,10 @@ loop.  Each phase's wall time is summed into ``StepLog.phase_ns``.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ..common.clock import now_ns
+from ..common.compiled import compiled
 from ..common.density import summation_density
 from ..common.free_surface import centroid_offset, flag_surface
 from ..common.gravity import gravity_factor
@@ -57,7 +58,7 @@ RK_STAGES = np.array([0.25, 1.0 / 3.0, 0.5, 1.0])
 STATUS_NOT_CONVERGED = 2    # besides step_checks' STATUS_OK, STATUS_NONFINITE, STATUS_LEFT_DOMAIN
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _explicit_update(vel, v0, acc, dt, a, gx, gy, has_ext, ext, first, last, pos, pos_old, fluid):
     """One stage on the fluid rows: v = v0 + a dt (g + acc [+ ext]) (``ext``, surface tension,
     read only when on).  The first stage saves v0 (unless it is also the last: Euler);
@@ -87,7 +88,7 @@ def _explicit_update(vel, v0, acc, dt, a, gx, gy, has_ext, ext, first, last, pos
             pos[i, 1] += uy * dt
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _finish_step(pos, pos_old, vel, mass, dt, bounds, fluid):
     """Velocity from displacement, eq. (9), v = (r^n - r^(n-1)) / dt, on the fluid rows, and
     the step's checks: (kinetic energy [J m-1], largest speed [m s-1], all finite, all
@@ -119,7 +120,7 @@ def _step_loop(with_capillary: bool):
     tension neither compiles nor runs the capillary code (a tension-free run on an empty
     numba cache: 69 -> 42 s; a drop: 72 -> 70 s); each loop is cached apart."""
 
-    @njit(cache=True)
+    @compiled()
     def advance(parts, nl, s, cap, log, step, step_end):
         """Advance from step number ``step`` to ``step_end`` (t = step * dt exactly:
         the time step is fixed, and output times are whole numbers of steps, because

@@ -70,8 +70,9 @@ import math
 import time
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..common.compiled import compiled
 from ..common.enthalpy import enthalpies, pack_properties, update_state
 from ..common.heat_conduction import FORM_KIRCHHOFF, FORMS, conduction_rate, kirchhoff
 from ..common.neighbours import build_list, nearest_within, with_rows
@@ -149,7 +150,7 @@ def _nearest_sources(pos, conducting, mirror, radius):
     return nearest_within(pos, conducting.astype(np.bool_), mirror, radius)
 
 
-@njit(cache=True)
+@compiled()
 def _wall_temperatures(T, k, c, law, prow, kind, conducting, src, level, wall_fixed, wall_T, mode, active):
     """Temperatures of the wall rows from their mirror sources: first the rows whose
     source is a conducting particle, then those whose source is such a wall row.
@@ -181,7 +182,7 @@ def _wall_temperatures(T, k, c, law, prow, kind, conducting, src, level, wall_fi
                 active[j] = 0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _potentials(T, law, prow, k_s, k_l, props, phi):
     """Kirchhoff potential of every row with a temperature and a law (NaN otherwise);
     a wall image uses the law (property row ``prow``) of the particle it mirrors."""
@@ -193,7 +194,7 @@ def _potentials(T, law, prow, k_s, k_l, props, phi):
         phi[i] = kirchhoff(T[i], k_s[s], k_l[s], props[s, 0], props[s, 1])
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _mixture(f, rows, k_s, k_l, props, k, c):
     for a in prange(rows.shape[0]):
         i = rows[a]
@@ -201,7 +202,7 @@ def _mixture(f, rows, k_s, k_l, props, k, c):
         c[i] = f[i] * props[i, 3] + (1.0 - f[i]) * props[i, 2]
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _add_heat(h, q, qf, qn, mass, dt, rows):
     """h += dt q / m on the conducting rows; returns the wall heats of the step (fixed, insulated)."""
     sf = 0.0
@@ -214,7 +215,7 @@ def _add_heat(h, q, qf, qn, mass, dt, rows):
     return dt * sf, dt * sn
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _energy(h, mass, rows):
     e = 0.0
     for a in prange(rows.shape[0]):
@@ -223,7 +224,7 @@ def _energy(h, mass, rows):
     return e
 
 
-@njit(cache=True)
+@compiled()
 def advance_enthalpy(n_steps, dt, pos, mass, rho, kind, conducting, src, level, wall_fixed, wall_T, mode, active,
                      props, k_s, k_l, law, prow, phi, h, T, f, k, c, rows, start, index, hk, form, q, qf, qn, acc):
     """``n_steps`` forward-Euler steps of h on the conducting ``rows``; ``acc`` = [E, Q_fixed,

@@ -23,7 +23,9 @@ import math
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit, prange
+from numba import prange
+
+from ..common.compiled import compiled
 
 SOLVERS = ("cg", "amg", "direct")
 
@@ -79,7 +81,7 @@ class PressureSolver:
         return x, count[0], info == 0
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _product(indptr, indices, data, x, out):
     for a in prange(indptr.shape[0] - 1):
         s = 0.0
@@ -88,7 +90,7 @@ def _product(indptr, indices, data, x, out):
         out[a] = s
 
 
-@njit(cache=True)
+@compiled()
 def conjugate_gradients(indptr, indices, data, b, x0, tol, max_iterations):
     """Preconditioned conjugate gradients (Hestenes & Stiefel 1952) on the CSR matrix K, the
     Jacobi preconditioner, from x0, until ||b - K x|| <= tol ||b|| (scipy's ``cg`` criterion

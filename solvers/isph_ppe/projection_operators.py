@@ -33,8 +33,9 @@ eta = 0.01 h_k, over the fluid and wall neighbours that have a column.
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..common.compiled import compiled
 from ..interface import FLUID
 from ..common.kernels import PAIR_SUM, SIGMA_2D, m4_shape, m4_slope, pressure_slope
 
@@ -42,7 +43,7 @@ from ..common.kernels import PAIR_SUM, SIGMA_2D, m4_shape, m4_slope, pressure_sl
 ETA = 0.01
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _neighbour_counts(pos, kind, local, rows, start, index, hk, fluid_only, size):
     """1 + the neighbours within the support that have a column (``local`` >= 0; fluid only when
     ``fluid_only``) of each row."""
@@ -61,7 +62,7 @@ def _neighbour_counts(pos, kind, local, rows, start, index, hk, fluid_only, size
         size[a] = c
 
 
-@njit(cache=True)
+@compiled()
 def _row_pointers(size):
     indptr = np.zeros(size.shape[0] + 1, np.int64)
     for a in range(size.shape[0]):
@@ -69,7 +70,7 @@ def _row_pointers(size):
     return indptr
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def gradient_matrix(pos, kind, volume, local, flags, wall_normal, rows, start, index, hk, grad_mode):
     """G of the module notes in CSR form, (indptr, indices, gx, gy): a row per fluid row, a
     column per particle with a ``local`` number (the fluid, then the walls that carry a
@@ -154,7 +155,7 @@ def gradient_matrix(pos, kind, volume, local, flags, wall_normal, rows, start, i
     return indptr, indices, gxs, gys
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def morris_matrix(pos, kind, volume, rho0, local, rows, start, index, hk):
     """The Morris Laplacian of the module notes times -V_i, in the symmetric (graph) form, over
     the rows given (fluid and wall) and the columns of ``gradient_matrix``: off-diagonal entries
@@ -198,7 +199,7 @@ def morris_matrix(pos, kind, volume, rho0, local, rows, start, index, hk):
     return indptr, indices, data
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def wall_extrapolation(pos, kind, rho0, local, walls, start, index, hk, gx, gy):
     """Adami, Hu & Adams (2012)'s wall pressure as a linear map of the fluid's, eq. (27) with the
     wall at rest: p_w = sum_f W_wf (p_f + rho0_f g . (r_w - r_f)) / sum_f W_wf, over the fluid
@@ -242,7 +243,7 @@ def wall_extrapolation(pos, kind, rho0, local, walls, start, index, hk, gx, gy):
     return indptr, indices, data, offset
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def complete_support(pos, kind, flags, rows, start, index, hk, out):
     """1 for the fluid rows with no free-surface particle within the support (their kernel
     sum is not truncated by the surface), else 0."""
@@ -263,7 +264,7 @@ def complete_support(pos, kind, flags, rows, start, index, hk, out):
 
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def flag_isolated(pos, rows, start, index, hk, flags):
     """Flag (as free surface, p = 0) the rows with no neighbour within the support: a particle
     alone in the gas has no equation to carry a pressure."""
@@ -284,7 +285,7 @@ def flag_isolated(pos, rows, start, index, hk, flags):
             flags[i] = 1
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def nearest_fluid(pos, kind, rows, start, index, distance, particle):
     """Each row's nearest fluid neighbour in the list: its ``distance`` [m] (inf if none) and its
     ``particle`` index (-1 if none)."""
@@ -320,7 +321,7 @@ def nearest_fluid(pos, kind, rows, start, index, distance, particle):
 # unknown carries (a first-layer wall and its dummies), the same K as the sparse products
 # T' G' W G T and T' L T of ``backend._Run._assemble`` (a test compares them).
 
-@njit(cache=True)
+@compiled()
 def restrict_columns(indptr, indices, data, unknown_of, known):
     """The columns of a CSR matrix (``data`` (nnz, k): k values an entry) on the unknowns,
     the entries of one row that fall on the same unknown summed; and each row's product with
@@ -358,7 +359,7 @@ def restrict_columns(indptr, indices, data, unknown_of, known):
     return out_ptr, out_idx[:q].copy(), out[:q].copy(), kprod
 
 
-@njit(cache=True)
+@compiled()
 def transpose(indptr, indices, data, ncols):
     """The transpose of a CSR matrix with ``data`` (nnz, k): (indptr, indices, data) of its
     ``ncols`` rows, each row's entries in increasing column order."""
@@ -382,7 +383,7 @@ def transpose(indptr, indices, data, ncols):
     return count, out_idx, out
 
 
-@njit(cache=True)
+@compiled()
 def owners(unknown_of, m):
     """(indptr, rows): for each unknown, the local rows it carries (itself and its dummies)."""
     count = np.zeros(m + 1, np.int64)
@@ -401,7 +402,7 @@ def owners(unknown_of, m):
     return count, rows
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr, l_idx, l_val, own_ptr, own_rows,
                    stabilisation, composite, chunks):
     """K = A' W A + e P' L_u of the notes above in CSR form (Gustavson's row-by-row product):
@@ -457,7 +458,7 @@ def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr
     return indptr, indices, data
 
 
-@njit(cache=True, inline="always")
+@compiled(inline="always")
 def _accumulate(c2, v, slot, indices, data, q, row_start):
     """Add v to the entry of column c2 in the row being made (from ``row_start``; ``slot`` holds
     each column's place, a place before the row meaning none yet); returns the row's next place."""
@@ -471,7 +472,7 @@ def _accumulate(c2, v, slot, indices, data, q, row_start):
     return q
 
 
-@njit(cache=True)
+@compiled()
 def system_rhs(m, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known, stabilisation, dt, source):
     """b = (A' M v + source) / dt - e P' L_u p_known: the right-hand side of K p = b, with
     ``mvx``, ``mvy`` the volume-weighted velocity V (v* - dt g_k / rho0) of the fluid rows and
@@ -489,7 +490,7 @@ def system_rhs(m, at_ptr, at_idx, at_val, mvx, mvy, own_ptr, own_rows, l_known, 
     return b
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def apply_gradient(indptr, indices, gx, gy, p, out):
     """out (rows, 2) = G p of the CSR gradient over local columns."""
     for a in prange(indptr.shape[0] - 1):
@@ -502,7 +503,7 @@ def apply_gradient(indptr, indices, gx, gy, p, out):
         out[a, 1] = sy
 
 
-@njit(cache=True)
+@compiled()
 def column_sums(indptr, indices, gx, gy, ux, uy, ncols):
     """G' u: for each local column, sum over the rows of gx u_x + gy u_y (the divergence's
     transpose form, -V D u, at every column)."""
@@ -513,7 +514,7 @@ def column_sums(indptr, indices, gx, gy, ux, uy, ncols):
     return out
 
 
-@njit(cache=True)
+@compiled()
 def kept_submatrix(indptr, indices, data, renumber):
     """The rows and columns of a square CSR matrix whose ``renumber`` is >= 0, renumbered by it
     (an increasing numbering, so that the kept entries keep their order): (indptr, indices, data)."""

@@ -11,13 +11,14 @@ evaluates r and the kernel gradient once instead of four times
 """
 import math
 
-from numba import njit, prange
+from numba import prange
 
+from ..common.compiled import compiled
 from ..common.kernels import PAIR_SUM, SIGMA_2D, m4_slope, pressure_slope
 from ..interface import FLUID
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_SUM)
+@compiled(parallel=True, fastmath=PAIR_SUM)
 def pair_rates(pos, vel, mass, kind, p_over_rho2, rho, mu, rows, start, index, hk, grad_mode, pressure_scale,
                viscous, diffusion_coef, grad, use_gradient, acc, drho):
     """acc (N, 2) = ``pressure_scale`` x pressure + viscous acceleration and drho (N,) =

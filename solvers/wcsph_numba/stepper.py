@@ -36,9 +36,10 @@ The pair loops run over the neighbour list's fluid and wall rows
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from ..common.clock import now_ns
+from ..common.compiled import compiled
 from ..common.density_diffusion import renormalised_density_gradient
 from ..common.equation_of_state import TAIT_GAMMA, tait_density, tait_pressure
 from ..common.gravity import gravity_factor
@@ -76,7 +77,7 @@ def _rates(with_capillary: bool):
     """The rates with or without the capillary force (a closure constant: numba prunes the
     dead branch, so a case without surface tension does not compile the capillary code)."""
 
-    @njit(cache=True)
+    @compiled()
     def rates(parts, nl, s, cap, gx, gy, ones, pr2, grad, acc, drho, cstat, phase):
         """acc (N, 2) [m s-2] and drho (N,) [kg m-3 s-1] of the fluid rows at the state
         (pos, vel, rho).
@@ -126,7 +127,7 @@ rates = _rates(False)
 rates_capillary = _rates(True)
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _add_body_forces(acc, gx, gy, has_ext, ext, fluid):
     """acc += g (+ ext, the capillary force, when on) on the fluid rows; returns max |acc|."""
     amax = 0.0
@@ -143,7 +144,7 @@ def _add_body_forces(acc, gx, gy, has_ext, ext, fluid):
     return amax
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _max_density_error(rho, rho0, fluid):
     emax = 0.0
     for a in prange(fluid.shape[0]):
@@ -152,7 +153,7 @@ def _max_density_error(rho, rho0, fluid):
     return emax
 
 
-@njit(cache=True)
+@compiled()
 def stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary):
     """(dt, criterion code): the smallest of the CFL, viscous, force, capillary and maximum steps."""
     dt = C_CFL * hk / (c0 + vmax)
@@ -176,7 +177,7 @@ def stable_dt(hk, c0, vmax, nu_max, amax, dt_max, dt_capillary):
     return dt, code
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, fluid, half):
     for a in prange(fluid.shape[0]):
         i = fluid[a]
@@ -192,7 +193,7 @@ def _predict(pos, vel, rho, acc, drho, pos0, vel0, rho_step, fluid, half):
         rho[i] += half * drho[i]
 
 
-@njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt):
     """v1 = v0 + dt a',  rho1 = rho0 + dt D',  r1 = r' + dt/2 v1 (``pos`` holds r')."""
     for a in prange(fluid.shape[0]):
@@ -207,7 +208,7 @@ def _correct(pos, vel, rho, acc, drho, vel0, rho_step, fluid, dt):
 def _step_loop(with_capillary: bool):
     """The step loop with or without the capillary force (as ``_rates``; each cached apart)."""
 
-    @njit(cache=True)
+    @compiled()
     def advance(parts, nl, s, cap, log, t, t_end, step):
         """Advance from time ``t`` (step number ``step``) to ``t_end`` exactly.
 

@@ -250,16 +250,22 @@ def test_the_limits_time_step_lands_on_the_output_times_within_its_limits():
     assert np.allclose(fixed, scene.numerics["dt"], rtol=1e-9, atol=0)
 
 
-def test_a_drop_at_the_laplace_pressure_is_held_by_its_first_projection():
-    """capillary_pressure = 'laplace': a circular drop at rest (a lattice disc, R0 = 20 d) is a
-    near-equilibrium of one step: its interior pressure is gamma / R0 (Young-Laplace,
-    reference_data.laplace_drop) within 5 %, and it barely moves (below 1 % of the capillary
-    speed sqrt(gamma / (rho R0))).  The default surface-energy force on the same disc gives an
-    interior pressure of -0.48 gamma / R0 and 0.025 m/s after one step (docs/projection_backend.md)."""
+@pytest.mark.parametrize("options", [{"capillary_pressure": "laplace"},
+                                     {"capillary_pressure": "dirichlet", "surface_gradient": "band"}],
+                         ids=["laplace", "dirichlet-band"])
+def test_a_drop_at_the_laplace_pressure_is_held_by_its_first_projection(options):
+    """capillary_pressure = 'laplace' (the Laplace pressure on the surface rows and the force
+    that cancels its symmetric push) or 'dirichlet' with surface_gradient = 'band' (the
+    Laplace pressure alone, the truncated rows' gradient in the corrected difference form): a
+    circular drop at rest (a lattice disc, R0 = 20 d) is a near-equilibrium of one step: its
+    interior pressure is gamma / R0 (Young-Laplace, reference_data.laplace_drop) within 5 %, and
+    it barely moves (below 1 % of the capillary speed sqrt(gamma / (rho R0))).  The default
+    surface-energy force on the same disc gives an interior pressure of -0.48 gamma / R0 and
+    0.025 m/s after one step (docs/projection_backend.md)."""
     from sphbench.reference_data.laplace_drop import pressure_jump
 
     case = load_case("drop_at_rest", [])
-    scene = build_scene(case.runs({"resolution": 20})[0], {"capillary_pressure": "laplace"})
+    scene = build_scene(case.runs({"resolution": 20})[0], options)
     r = _Run(scene, ISPHPPE().resolved_options(scene))
     r.dt = 1.0e-4
     assert r.step(0.0)[0] == 0

@@ -81,12 +81,12 @@ CHOICES = {
     "wall_constraint": ("full", "normal"),
     "surface_detection": ("fluid", "walls-cover"),
     "projection_positions": ("predicted", "current"),
-    "surface_gradient": ("symmetric", "corrected"),
+    "surface_gradient": ("symmetric", "corrected", "band"),
     "pressure_source": SOURCES,
     "kernel_gradient": tuple(GRADIENTS),
     "linear_solver": SOLVERS,
     "time_step": ("limits", "case"),
-    "capillary_pressure": ("surface-energy", "laplace"),
+    "capillary_pressure": ("surface-energy", "laplace", "dirichlet"),
     "dry_walls": ("zero", "mirrored"),
 }
 
@@ -145,8 +145,9 @@ class ISPHPPE(Backend):
         "kernel_scale": (1.3, "the kernel scale h_k in spacings (support radius 2 h_k; about 21 neighbours at 1.3); "
                          "0 takes the case's (h_k = 2 d for the seed's h = 2d, support 2h: about 50)"),
         "surface_gradient": ("symmetric", "the surface rows' gradient: 'corrected' (the kernel-corrected difference "
-                             "form, exact for a linear field on a one-sided support) or 'symmetric' (the interior's, so "
-                             "that G stays minus the adjoint of D there too)"),
+                             "form, exact for a linear field on a one-sided support), 'band' (that form on every row "
+                             "whose support the surface truncates: the surface rows and those within 2 h_k of one) "
+                             "or 'symmetric' (the interior's, so that G stays minus the adjoint of D there too)"),
         "pressure_source": ("divergence-free", "'divergence-free' (rho0/dt div v*, Cummins & Rudman 1999) or "
                             "'combined' (plus density_relaxation x the density-invariant source (rho - rho0)/dt^2 "
                             "of Shao & Lo 2003, where the surface does not truncate the kernel)"),
@@ -167,7 +168,9 @@ class ISPHPPE(Backend):
                                "rows without it) or 'laplace' (the local Laplace pressure p_l = gamma kappa, kappa fitted "
                                "on the outermost layer, added to the Dirichlet rows' value, with the kernel-gradient "
                                "force that cancels the push of a uniform p_l through the truncated kernels near the "
-                               "surface: a liquid at p_l is then in equilibrium in every layer)"),
+                               "surface: a liquid at p_l is then in equilibrium in every layer) or 'dirichlet' (p_l on "
+                               "the Dirichlet rows and no force: the pressure condition alone; with surface_gradient = "
+                               "'band' a uniform p_l pushes no row)"),
         "capillary_fit_radius": (8.0, "the curvature fit's radius in spacings: the 'laplace' pressure's and the frames' "
                                  "curvature output's (> 0)"),
         "force_number": (0.025, "'limits': the body-force limit dt <= force_number sqrt(h_k / |g|) (> 0; chosen "
@@ -207,7 +210,7 @@ class ISPHPPE(Backend):
             if missing:
                 raise BackendOptionError(f"physics module surface_tension needs the surface tension of material(s) "
                                          f"{', '.join(missing)} (materials.toml key surface_tension)")
-        if opts["capillary_pressure"] == "laplace" and opts["surface_gradient"] == "corrected":
+        if opts["capillary_pressure"] == "laplace" and opts["surface_gradient"] != "symmetric":
             raise BackendOptionError("backend option capillary_pressure = 'laplace' needs surface_gradient = "
                                      "'symmetric': its force cancels the symmetric gradient's push of the Laplace "
                                      "pressure on the surface rows, which the corrected rows do not have")
@@ -428,8 +431,10 @@ class _Run:
         self.tension = "surface_tension" in scene.physics
         self.gamma = (np.array([scene.materials[m].surface_tension for m in mat], dtype=np.float64)
                       if self.tension else np.zeros(n))
-        # 'laplace': the Laplace pressure p_l on the Dirichlet rows and the kernel-gradient force
-        self.laplace_tension = self.tension and opts["capillary_pressure"] == "laplace"
+        # 'laplace': the Laplace pressure p_l on the Dirichlet rows and the kernel-gradient force;
+        # 'dirichlet': p_l on the Dirichlet rows alone (the force is made, for its curvature, not applied)
+        self.laplace_tension = self.tension and opts["capillary_pressure"] in ("laplace", "dirichlet")
+        self.capillary_force = self.tension and opts["capillary_pressure"] != "dirichlet"
         self.cap = capillary_work(self.tension, n, self.gamma,
                                   mode=MODE_KERNEL_GRADIENT if self.laplace_tension else MODE_SURFACE_ENERGY,
                                   threshold=self.threshold, fit_radius=float(opts["capillary_fit_radius"]) * d,
@@ -459,8 +464,10 @@ class _Run:
         self.wall_normal = np.zeros((n, 2))
         self.zero_normal = self.wall_normal.copy()
         self.walls_cover = opts["surface_detection"] == "walls-cover"
-        self.corrected_surface = opts["surface_gradient"] == "corrected"
+        self.corrected_surface = opts["surface_gradient"] != "symmetric"
+        self.band_gradient = opts["surface_gradient"] == "band"
         self.no_flags = np.zeros(n, dtype=np.int8)
+        self.band_flags = np.zeros(n, dtype=np.int8)
         self.predicted_positions = opts["projection_positions"] == "predicted"
         self.normal_walls = opts["wall_constraint"] == "normal" and bool(scene.walls) \
             and opts["wall_pressure"] == "solved"
@@ -509,7 +516,7 @@ class _Run:
                 viscous_acceleration(pos, vel, self.mass, self.rho0, self.mu, kind, fluid, nl.start, nl.index, hk,
                                      0.0, 0.0, self.visc)
                 acc[fluid] += self.visc[fluid]
-            if self.tension:
+            if self.capillary_force:
                 acc[fluid] += self.cap.acc[fluid]
             vstar = vel[fluid] + dt * acc[fluid]
             start = pos[fluid].copy()
@@ -676,12 +683,12 @@ class _Run:
             # G and the Morris rows over the list's columns do not depend on the wet/dry split:
             # made once a step, for every pass of its solve
             cache["gradient"] = ops.gradient_matrix(pos, kind, self.volume, local,
-                                                    self.flags if self.corrected_surface else self.no_flags,
+                                                    self._corrected_rows(),
                                                     self.zero_normal, fluid, nl.start, nl.index, hk, self.grad_mode)
             # with wall_constraint = "normal" the constraints' rows D = -V^-1 G'' M see the walls'
             # normal velocity only: G'' is G with the normal part of the kernel gradient at the walls
             cache["constraint"] = (ops.gradient_matrix(pos, kind, self.volume, local,
-                                                       self.flags if self.corrected_surface else self.no_flags,
+                                                       self._corrected_rows(),
                                                        self.wall_normal, fluid, nl.start, nl.index, hk, self.grad_mode)
                                    if self.normal_walls else cache["gradient"])
             if self.stabilisation > 0.0:
@@ -864,6 +871,18 @@ class _Run:
         ops.flag_isolated(self.pos, fluid, nl.start, nl.index, self.hk, self.flags)
         if not np.any(self.flags[fluid]) and fluid.shape[0]:
             self.flags[fluid[np.argmax(self.pos[fluid, 1])]] = 1
+        if self.band_gradient:
+            full = np.empty(fluid.shape[0], dtype=np.int8)
+            ops.complete_support(self.pos, self.kind, self.flags, fluid, nl.start, nl.index, self.hk, full)
+            self.band_flags[:] = 0
+            self.band_flags[fluid] = 1 - full
+
+    def _corrected_rows(self):
+        """The rows of G that take the kernel-corrected difference form (``surface_gradient``):
+        none, the surface rows, or the band of rows whose support the surface truncates."""
+        if not self.corrected_surface:
+            return self.no_flags
+        return self.band_flags if self.band_gradient else self.flags
 
     def _partner_rows(self, walls):
         """For each wall row of the list, the row (in ``walls``) of its first-layer partner; -1 for
@@ -879,7 +898,7 @@ class _Run:
         nl = self.nl
         nf = nl.fluid.shape[0]
         gi, gj, gxs, gys = ops.gradient_matrix(self.pos, self.kind, self.volume, local,
-                                               self.flags if self.corrected_surface else self.no_flags, normal, nl.fluid,
+                                               self._corrected_rows(), normal, nl.fluid,
                                                nl.start, nl.index, self.hk, self.grad_mode)
         nnz = gi[-1]
         return sp.csr_matrix((np.concatenate((gxs, gys)), np.concatenate((gj, gj)), np.concatenate((gi, nnz + gi[1:]))),

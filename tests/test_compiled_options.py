@@ -3,6 +3,7 @@ which function was compiled before it: numba gives a callee that leaves ``fastma
 ``error_model`` or ``forceinline`` unset its caller's (and caches the callee under its types
 alone), so every compiled function of ``solvers`` states them (``common.compiled``)."""
 import ast
+import gc
 import importlib
 import pkgutil
 from pathlib import Path
@@ -12,7 +13,7 @@ from numba import njit
 from numba.core.registry import CPUDispatcher
 
 import sphbench.solvers as solvers
-from sphbench.solvers.common.compiled import STATED, compiled
+from sphbench.solvers.common.compiled import STATED, options
 
 SOLVERS = Path(solvers.__file__).parent
 
@@ -25,16 +26,20 @@ def _modules():
 
 
 def test_every_compiled_function_of_the_package_states_the_inheritable_options():
-    seen = 0
-    for module in _modules():
-        for name, value in vars(module).items():
-            if isinstance(value, CPUDispatcher) and value.py_func.__module__ == module.__name__:
-                seen += 1
-                stated = set(value.targetoptions)
-                missing = ({"fastmath"} | set(STATED)) - stated
-                assert not missing, f"{module.__name__}.{name} leaves {sorted(missing)} to numba"
-                assert type(value._cache).__name__ == "FunctionCache", f"{module.__name__}.{name} is not cached"
-    assert seen > 80  # the package's compiled functions were found (119 decorators in 2026-12)
+    """Every dispatcher of the package's modules, those at module level and those a factory
+    made (the step loops, compiled with or without the capillary force)."""
+    modules = list(_modules())
+    at_module_level = [d for m in modules for d in vars(m).values()
+                       if isinstance(d, CPUDispatcher) and d.py_func.__module__ == m.__name__]
+    made = [d for d in gc.get_objects() if isinstance(d, CPUDispatcher)
+            and getattr(d.py_func, "__module__", "").startswith("sphbench.solvers.")]
+    assert len(at_module_level) > 100  # the package's compiled functions were found (122 in 2026-12)
+    assert sum("<locals>" in d.py_func.__qualname__ for d in made) >= 3  # and the factories' too
+    for d in made:
+        name = f"{d.py_func.__module__}.{d.py_func.__qualname__}"
+        missing = ({"fastmath"} | set(STATED)) - set(d.targetoptions)
+        assert not missing, f"{name} leaves {sorted(missing)} to numba"
+        assert type(d._cache).__name__ == "FunctionCache", f"{name} is not cached"
 
 
 def test_no_module_of_the_package_compiles_with_numba_directly():
@@ -70,8 +75,9 @@ def _callers(helper):
 
 
 def test_a_helper_compiled_here_keeps_its_own_fastmath_whoever_calls_it_first():
+    # (not cached: a helper loaded from the disk cache would not be compiled through its caller)
     plain = njit(_slope)
-    stated = compiled()(_slope)
+    stated = njit(**{**options(), "cache": False})(_slope)
     qs = np.linspace(0.0, 2.0, 7)
     for helper in (plain, stated):
         _callers(helper)(qs)

@@ -175,7 +175,8 @@ def test_options_are_checked_by_name_and_value():
     for bad, words in (({"laplacian": "spectral"}, "laplacian"), ({"pressure_stabilisation": -1}, "pressure_stabilisation"),
                        ({"density_relaxation": 2.0}, "density_relaxation"), ({"max_solver_iterations": 0}, "max_solver_iterations"),
                        ({"no_such": 1}, "no_such"), ({"capillary_fit_radius": 0}, "capillary_fit_radius"),
-                       ({"capillary_pressure": "laplace", "surface_gradient": "corrected"}, "symmetric")):
+                       ({"capillary_pressure": "laplace", "surface_gradient": "corrected"}, "symmetric"),
+                       ({"capillary_pressure": "laplace", "surface_gradient": "band"}, "symmetric")):
         scene.backend_options = bad
         with pytest.raises(BackendOptionError, match=words):
             backend.resolved_options(scene)

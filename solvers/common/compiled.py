@@ -22,10 +22,15 @@ from numba import njit
 STATED = {"error_model": "python", "forceinline": False}
 
 
-def compiled(*, parallel: bool = False, fastmath=False, inline: str = "never"):
-    """``njit(cache=True, ...)`` with ``fastmath`` (default off: IEEE arithmetic as written;
-    ``kernels.PAIR_SUM`` for a pair loop), ``error_model`` and ``forceinline`` stated, so that
-    none is inherited from a caller.  ``inline = "always"`` inlines the function at numba's IR
-    level, where its arithmetic takes each caller's ``fastmath`` (the caller's own, so still
+def options(*, parallel: bool = False, fastmath=False, inline: str = "never") -> dict:
+    """The options of ``compiled``: ``cache``, ``parallel``, ``fastmath`` (default off: IEEE
+    arithmetic as written; ``kernels.PAIR_SUM`` for a pair loop), ``inline``, and ``STATED``, so
+    that none is inherited from a caller.  ``inline = "always"`` inlines the function at numba's
+    IR level, where its arithmetic takes each caller's ``fastmath`` (the caller's own, so still
     the same whatever was compiled before)."""
-    return njit(cache=True, parallel=parallel, fastmath=fastmath, inline=inline, **STATED)
+    return dict(cache=True, parallel=parallel, fastmath=fastmath, inline=inline, **STATED)
+
+
+def compiled(**kwargs):
+    """``njit`` with ``options(**kwargs)``: the decorator of every compiled function of ``solvers``."""
+    return njit(**options(**kwargs))

@@ -908,7 +908,7 @@ class _Run:
         """The surface rows' Dirichlet values [Pa]: with ``surface_pressure = "hydrostatic"``
         -rho0 (d / 2) n . g, the hydrostatic pressure half a spacing inside the surface (the
         outermost particles sit d / 2 inside the fluid's edge; negative under an overhang, as a
-        hanging column's is), else 0; plus, with ``capillary_pressure = "laplace"``, the
+        hanging column's is), else 0; plus, with ``capillary_pressure = "laplace"`` or ``"dirichlet"``, the
         local Laplace pressure (``common.surface_tension.local_laplace_pressure``) of the layer
         and curvature the step's capillary force took."""
         surf = fluid[self.flags[fluid] != 0]

@@ -182,6 +182,23 @@ def test_options_are_checked_by_name_and_value():
             backend.resolved_options(scene)
 
 
+def test_the_band_of_corrected_rows_follows_the_surface_not_a_closed_domain_reference():
+    """surface_gradient = 'band': the rows whose support a surface particle truncates, and none
+    in a closed domain, whose one flagged particle only fixes the pressure level."""
+    for modules, expect_band in ((None, True), (["physics.modules=['gravity', 'viscosity']"], False)):
+        scene = _scene(10, modules or [], options={"surface_gradient": "band"})
+        r = _Run(scene, ISPHPPE().resolved_options(scene))
+        r._flag_surface(r.nl)
+        fluid = r.nl.fluid
+        surface = r.flags[fluid] != 0
+        band = r.band_flags[fluid] != 0
+        if expect_band:
+            assert np.all(band[surface]) and np.count_nonzero(band) > 2 * np.count_nonzero(surface)
+            assert np.count_nonzero(~band) > 0        # the interior keeps the symmetric form
+        else:
+            assert np.count_nonzero(surface) == 1 and not np.any(band)
+
+
 def test_a_column_without_free_surface_keeps_a_reference_pressure():
     """No free-surface module: the pressure level is fixed at one particle (else the Poisson
     equation with walls only would be singular) and the run goes on."""

@@ -464,8 +464,7 @@ class _Run:
         self.wall_normal = np.zeros((n, 2))
         self.zero_normal = self.wall_normal.copy()
         self.walls_cover = opts["surface_detection"] == "walls-cover"
-        self.corrected_surface = opts["surface_gradient"] != "symmetric"
-        self.band_gradient = opts["surface_gradient"] == "band"
+        self.surface_gradient = opts["surface_gradient"]
         self.no_flags = np.zeros(n, dtype=np.int8)
         self.band_flags = np.zeros(n, dtype=np.int8)
         self.predicted_positions = opts["projection_positions"] == "predicted"
@@ -869,20 +868,21 @@ class _Run:
             outermost_layer(self.pos, self.kind, fluid, nl.start, nl.index, self.hk, self.threshold, self.walls_cover,
                             self.flags, self.normal)
         ops.flag_isolated(self.pos, fluid, nl.start, nl.index, self.hk, self.flags)
-        if not np.any(self.flags[fluid]) and fluid.shape[0]:
+        closed = not np.any(self.flags[fluid])
+        if closed and fluid.shape[0]:
             self.flags[fluid[np.argmax(self.pos[fluid, 1])]] = 1
-        if self.band_gradient:
+        if self.surface_gradient == "band":
+            # (a closed domain's reference particle is no surface: no band around it)
             full = np.empty(fluid.shape[0], dtype=np.int8)
-            ops.complete_support(self.pos, self.kind, self.flags, fluid, nl.start, nl.index, self.hk, full)
+            ops.complete_support(self.pos, self.kind, self.no_flags if closed else self.flags, fluid, nl.start,
+                                 nl.index, self.hk, full)
             self.band_flags[:] = 0
             self.band_flags[fluid] = 1 - full
 
     def _corrected_rows(self):
         """The rows of G that take the kernel-corrected difference form (``surface_gradient``):
         none, the surface rows, or the band of rows whose support the surface truncates."""
-        if not self.corrected_surface:
-            return self.no_flags
-        return self.band_flags if self.band_gradient else self.flags
+        return {"symmetric": self.no_flags, "corrected": self.flags, "band": self.band_flags}[self.surface_gradient]
 
     def _partner_rows(self, walls):
         """For each wall row of the list, the row (in ``walls``) of its first-layer partner; -1 for

@@ -36,8 +36,8 @@ import numpy as np
 from numba import prange
 
 from ..common.compiled import compiled
-from ..interface import FLUID
 from ..common.kernels import PAIR_SUM, SIGMA_2D, m4_shape, m4_slope, pressure_slope
+from ..interface import FLUID
 
 #: the regularisation of the Morris Laplacian's 1 / r^2, a fraction of h_k (as ``common.viscosity``)
 ETA = 0.01

@@ -315,6 +315,54 @@ def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
         _stop(procs)
 
 
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signalled_bench_keeps_its_runs_frames_and_leaves_no_worker_behind(signum, case_files, tmp_path):
+    """`sphbench bench` on its embedded LocalCluster, signalled mid-run: the run in progress
+    stops at its next frame and is written (status interrupted, its frames so far), the
+    ledger records it, the exit status is 128 + the signal, and none of the cluster's
+    processes outlives the bench (the default SIGTERM left them running, orphaned)."""
+    import psutil
+
+    long_tank = tmp_path / "cases" / "tiny_tank.toml"      # 100 times as long: minutes, if let run
+    long_tank.parent.mkdir()
+    long_tank.write_text(TINY.replace("end = 0.3", "end = 30.0").replace("window = [0.15, 0.3]", "window = [15, 30]")
+                         .replace("default = { resolution = [8, 6] }", "default = { resolution = [8] }"))
+    runs = tmp_path / "runs"
+    bench = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from sphbench import cli; sys.exit(cli.main(sys.argv[1:]))",
+         "bench", "--cases", str(long_tank), "--backends", "isph-numba", "--workers", "1", "--numba-threads", "1",
+         "--runs-dir", str(runs), "--reports-dir", str(tmp_path / "reports"), "--force"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = []
+        for line in bench.stdout:                          # the cluster is up and the run submitted
+            lines.append(line)
+            if line.startswith("matrix:"):
+                break
+        family = psutil.Process(bench.pid).children(recursive=True)
+        assert family, "".join(lines)                      # the cluster's processes
+        time.sleep(8.0)                                    # into the run (compiled code loaded, stepping)
+        bench.send_signal(signum)
+        out, _ = bench.communicate(timeout=120)
+    finally:
+        if bench.poll() is None:
+            bench.kill()
+    out = "".join(lines) + out
+    assert bench.returncode == 128 + signum, out
+    _, left = psutil.wait_procs(family, timeout=20)      # (a worker may take a moment to exit)
+    left = [(q, " ".join(q.cmdline())[:120]) for q in left if q.is_running() and q.status() != psutil.STATUS_ZOMBIE]
+    for q, _ in left:                                      # (do not leave them to the next test either)
+        q.kill()
+    assert not left, (left, out)
+    ledger = read_ledger(runs)
+    assert ledger["stopped_by"] == signal.Signals(signum).name
+    (o,) = ledger["outcomes"]
+    assert o["status"] == "interrupted" and o["path"], out
+    with xr.open_dataset(o["path"]) as ds:
+        assert ds.attrs["status"] == "interrupted" and "the bench was stopped" in ds.attrs["status_message"]
+        assert 0.0 < float(ds.time[-1]) < 30.0 and ds.sizes["time"] >= 2
+
+
 # ---------------------------------------------------------------- gates
 
 def test_gate_passes_on_blessed_results_and_fails_on_a_degraded_run(local_bench, case_files, tmp_path, capsys):
@@ -580,7 +628,7 @@ def test_the_costliest_runs_are_submitted_first_by_the_backends_own_estimate(mon
             return {"status": "failed", "message": "not run (test)"}
 
     class Client:
-        def submit(self, fn, run, backend, threads, key, pure, priority):
+        def submit(self, fn, run, backend, threads, stop_event, key, pure, priority):
             submitted.append((f"{run.run_id} on {backend}", priority))
             return Future(key)
 

@@ -68,6 +68,29 @@ def test_an_interrupted_pysph_run_is_stopped_and_keeps_its_frames(cls, tmp_path,
     assert info.value.partial is not None
 
 
+def test_a_collapsing_adaptive_step_stops_the_pysph_run_as_a_typed_blow_up(tmp_path, monkeypatch):
+    # the driver's PROGRESS line: t, the mean of the last 200 steps, the steps so far
+    monkeypatch.setenv("SPHBENCH_PYSPH_PYTHON", str(_fake_python(
+        tmp_path, 'echo "PROGRESS 0.01 2e-5 300"; for i in $(seq 50); do echo "PROGRESS 0.02 1e-9 900"; sleep 0.05; done')))
+    with pytest.raises(SimulationBlowUp) as info:
+        adapter.PySPHWCSPH().run(_scene())
+    assert info.value.criterion == "dt-collapsed" and info.value.time == pytest.approx(0.02)
+    assert info.value.partial is not None
+
+
+@pytest.mark.parametrize("line, options", [
+    ("PROGRESS 0.02 1e-9 100", {}),                      # still in the first steps' ramp
+    ("PROGRESS 0.02 2e-5 900", {}),                      # a healthy step
+    ("PROGRESS 0.02 1e-9 900", {"dt_collapse": 0}),      # the guard off
+])
+def test_the_dt_collapse_guard_spares_the_ramp_a_healthy_step_and_its_off_switch(line, options, tmp_path,
+                                                                                  monkeypatch):
+    monkeypatch.setenv("SPHBENCH_PYSPH_PYTHON", str(_fake_python(tmp_path, f'echo "{line}"; echo "{line}"')))
+    run = load_case("dam_break", ["time.end=0.05", "sweep.resolution=[10]"]).runs()[0]
+    out = adapter.PySPHWCSPH().run(build_scene(run, options))     # the fake exits 0 with no dump
+    assert len(out.frame_times) == 0
+
+
 @pytest.mark.skipif(adapter.pysph_python() is None, reason="PySPH's environment is not built (make pysph)")
 @pytest.mark.parametrize("cls", SCHEMES)
 def test_a_pysph_dam_break_returns_frames_in_the_scenes_order(cls):

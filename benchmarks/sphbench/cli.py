@@ -180,7 +180,7 @@ def _level(args) -> str:
 
 
 def cmd_bench(args) -> int:
-    from .distributed_runs import cluster_client, execute, read_ledger, write_ledger
+    from .distributed_runs import StopBench, cluster_client, execute, read_ledger, write_ledger
     from .matrix import expand
     from .report import write_report
     from .runner import RUNS_DIR
@@ -192,15 +192,22 @@ def cmd_bench(args) -> int:
         print(f"skipped: {s.case} on {s.backend}: {s.reason}")
     started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
-    with cluster_client(args.scheduler, args.workers, args.numba_threads) as (client, description, threads):
-        print(f"{level} matrix: {len(points)} runs on {description}", flush=True)
-        outcomes = execute(points, client, runs_dir, force=args.force, numba_threads=threads)
+    with StopBench() as stop:
+        with cluster_client(args.scheduler, args.workers, args.numba_threads) as (client, description, threads):
+            print(f"{level} matrix: {len(points)} runs on {description}", flush=True)
+            outcomes = execute(points, client, runs_dir, force=args.force, numba_threads=threads, stop=stop)
     wall = time.perf_counter() - t0
     write_ledger(outcomes, skipped, runs_dir, {"level": level, "cluster": description, "started_utc": started,
-                                               "wall_time_s": wall, "overrides": args.set})
+                                               "wall_time_s": wall, "overrides": args.set,
+                                               "stopped_by": signal.Signals(stop.signum).name if stop.signum else ""})
     bad = [o for o in outcomes if o.status != "ok"]
     print(f"{len(outcomes)} runs in {wall:.0f} s ({sum(o.reused for o in outcomes)} reused), {len(bad)} not ok"
           + "".join(f"\n  {o.run_id} on {o.backend}: {o.status}: {o.message}" for o in bad))
+    if stop.signum:
+        print(f"sphbench: stopped by {signal.Signals(stop.signum).name}: the runs' frames so far are under "
+              f"{runs_dir} (status interrupted; the next bench runs them again); no report made "
+              f"(`sphbench report` makes one of what is there)", file=sys.stderr)
+        return 128 + stop.signum
     if not args.no_report:
         extra = [c for c in (args.cases or [])]
         print(f"report: {write_report(extra or None, runs_dir, args.reports_dir, read_ledger(runs_dir))}")

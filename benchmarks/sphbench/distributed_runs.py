@@ -63,31 +63,52 @@ class Outcome:
 PROGRESS_TOPIC = "sphbench-progress"   # worker events: {"key": task key, "fraction": simulated time done}
 
 
-def _progress_events(every: float = 5.0):
-    """A run_one progress callback that logs the fraction done as a worker event, now and then."""
-    from distributed import get_worker
+STOPPED = "the bench was stopped (a signal)"
+
+
+def _progress_events(stop_event: str | None = None, every: float = 5.0, poll: float = 1.0):
+    """A run_one progress callback that logs the fraction done as a worker event, now and
+    then, and stops the run (:class:`RunInterrupted`: it keeps its frames) once the bench
+    has set the Dask event named ``stop_event``."""
+    from distributed import Event, get_worker
 
     worker = get_worker()
     key = worker.get_current_task()
-    last = [0.0]
+    stop = Event(stop_event) if stop_event else None
+    last = [0.0, time.monotonic()]
 
     def report(t: float, end: float, message: str = "") -> None:
         now = time.monotonic()
         if now - last[0] >= every and end > 0:
             last[0] = now
             worker.log_event(PROGRESS_TOPIC, {"key": str(key), "fraction": min(t / end, 1.0)})
+        if stop is not None and now - last[1] >= poll:
+            last[1] = now
+            if stop.is_set():
+                from sphbench.solvers.interface import RunInterrupted
+
+                raise RunInterrupted(f"interrupted at t = {t:.6g} s: {STOPPED}", time=t)
     return report
 
 
-def run_point(run, backend: str, numba_threads: int | None = None) -> dict:
+def _stop_was_asked(stop_event: str | None) -> bool:
+    from distributed import Event
+
+    return bool(stop_event) and Event(stop_event).is_set()
+
+
+def run_point(run, backend: str, numba_threads: int | None = None, stop_event: str | None = None) -> dict:
     """Run one matrix point on this worker; never raises.  Returns the outcome fields
-    and the result file's bytes (``netcdf``) and its path under a runs folder (``relpath``)."""
+    and the result file's bytes (``netcdf``) and its path under a runs folder (``relpath``).
+    ``stop_event``: the name of the Dask event by which the bench asks its runs to stop."""
     try:
         limit_numba_threads(numba_threads)    # also on an existing cluster (None: no limit)
         from .runner import run_one
 
         try:
-            progress = _progress_events()
+            if _stop_was_asked(stop_event):   # queued when the bench was stopped: not started
+                return {"status": "interrupted", "message": f"not started: {STOPPED}"}
+            progress = _progress_events(stop_event)
         except (ValueError, ImportError):     # not inside a dask task (e.g. called directly)
             progress = False
         with tempfile.TemporaryDirectory(prefix="sphbench-task-") as tmp:
@@ -225,13 +246,14 @@ def _write_bytes(data: bytes, path: Path) -> None:
 
 
 def is_complete(path: Path) -> bool:
-    """A result file that may be reused: readable, and past the stage where the run is
-    written before its metrics (status ``incomplete``: a run killed between the two)."""
+    """A result file that may be reused: readable, past the stage where the run is written
+    before its metrics (status ``incomplete``: a run killed between the two), and not a run
+    that was asked to stop (``interrupted``: the next bench runs it again)."""
     import xarray as xr
 
     try:
         with xr.open_dataset(path) as ds:
-            return str(ds.attrs.get("status", "")) not in ("", "incomplete")
+            return str(ds.attrs.get("status", "")) not in ("", "incomplete", "interrupted")
     except (OSError, ValueError):
         return False
 
@@ -248,11 +270,52 @@ def _reused(point: MatrixPoint, path: Path, cost: int) -> Outcome:
                        {m: float(ds[m]) for m in metric_names(ds)})
 
 
+class StopBench:
+    """While the bench waits for its runs (the main thread), SIGINT and SIGTERM ask it to
+    stop: every run in progress stops at its next progress call and keeps its frames (status
+    ``interrupted``), the queued ones do not start, the ledger is written and the embedded
+    cluster's worker processes are shut down (the default SIGTERM would leave them running,
+    orphaned).  A second signal stops waiting at once; the runs not back are recorded as
+    interrupted."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._old: dict = {}
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+        return False
+
+    def _handle(self, signum, frame):
+        import signal
+
+        if self.signum is not None:           # the second one: stop waiting now
+            raise KeyboardInterrupt
+        self.signum = signum
+        print(f"sphbench: {signal.Signals(signum).name}: stopping the runs in progress at their next frame, "
+              f"keeping what they computed (again to stop at once)", file=sys.stderr, flush=True)
+
+
 def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = False,
-            numba_threads: int | None = None, stream=sys.stderr, heartbeat: float = 30.0) -> list[Outcome]:
+            numba_threads: int | None = None, stream=sys.stderr, heartbeat: float = 30.0,
+            stop: StopBench | None = None, poll: float = 1.0) -> list[Outcome]:
     """Run ``points`` on ``client`` (reusing results already under ``runs_dir`` unless
-    ``force``); every point gets an :class:`Outcome`, failures included."""
-    from distributed import wait
+    ``force``); every point gets an :class:`Outcome`, failures included.  ``stop``: a
+    :class:`StopBench` whose signal stops the runs (each keeps its frames)."""
+    from distributed import Event, wait
 
     runs_dir = Path(runs_dir)
     t0 = time.perf_counter()
@@ -274,10 +337,11 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
     # The costliest first, so the longest run does not start last.  Submitted in that order
     # too: the scheduler hands the first tasks to idle workers as they arrive (up to two per
     # one-thread worker), before a later, costlier submission's priority is seen.
+    stop_event = f"sphbench-stop-{os.getpid()}-{time.time_ns()}"
     for i, path in sorted(to_run, key=lambda item: -costs[item[0]]):
         p = points[i]
         key = f"sphbench-{p.label}-{path.stem.rsplit('-', 1)[-1]}-{time.time_ns()}"
-        futures[client.submit(run_point, p.run, p.backend, numba_threads, key=key, pure=False,
+        futures[client.submit(run_point, p.run, p.backend, numba_threads, stop_event, key=key, pure=False,
                               priority=costs[i])] = i
     total = len(points)
     todo_cost = sum(costs.get(i, 0) for i in futures.values())
@@ -286,59 +350,74 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
     labels = {f.key: points[i].label for f, i in futures.items()}
     done_cost = 0
     pending = set(futures)
-    while pending:
-        try:
-            done, pending = wait(list(pending), timeout=heartbeat, return_when="FIRST_COMPLETED")
-        except TimeoutError:            # nothing finished within the heartbeat: say where we are
-            done = set()
-        for fut in done:
-            i = futures[fut]
-            p = points[i]
+    said = time.perf_counter()
+    stopping = False
+    try:
+        while pending:
+            if stop is not None and stop.signum is not None and not stopping:
+                stopping = True
+                Event(stop_event, client=client).set()
             try:
-                r = fut.result()
-            except BaseException as exc:  # noqa: BLE001 -- e.g. KilledWorker
-                r = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
-            path = ""
-            if r.get("netcdf"):
-                target = runs_dir / r["relpath"]
-                _write_bytes(r["netcdf"], target)
-                path = str(target)
-            outcomes[i] = Outcome(p.case, p.run.run_id, p.backend, r["status"],
-                                  r.get("message", "") + (f" [{r['traceback']}]" if r.get("traceback") else ""),
-                                  path, False, float(r.get("wall_time_s", float("nan"))), costs.get(i, 0),
-                                  r.get("metrics", {}))
-            done_cost += costs.get(i, 0)
-            o = outcomes[i]
-            print(f"  {p.label}: {o.status}" + (f" ({o.message})" if o.message else "")
-                  + (f", {o.wall_time_s:.0f} s" if o.wall_time_s == o.wall_time_s else ""), file=stream, flush=True)
-        elapsed = time.perf_counter() - t0
-        try:   # (worker time, fraction done) of each run in progress, as the workers reported them
-            events = client.get_events(PROGRESS_TOPIC)
-        except Exception:  # noqa: BLE001 -- progress is best effort
-            events = ()
-        reports: dict[str, list] = {}
-        for stamp, msg in events:
-            reports.setdefault(msg["key"], []).append((stamp, msg["fraction"]))
-        fractions = {k: v[-1][1] for k, v in reports.items()}
-        partly = sum(costs.get(futures[f], 0) * fractions.get(str(f.key), 0.0) for f in pending)
-        worked = done_cost + partly
-        # the work left at the matrix's rate so far, but no less than what the slowest running
-        # run needs at its own rate (the last runs of a matrix leave workers idle)
-        # (no estimate before 2 % of the work is done: the start is mostly compilation)
-        guesses = [elapsed * (todo_cost - worked) / worked] if worked > 0.02 * todo_cost else []
-        for f in pending:
-            r = reports.get(str(f.key), [])
-            if len(r) >= 2 and r[-1][1] > r[0][1]:
-                guesses.append((1.0 - r[-1][1]) * (r[-1][0] - r[0][0]) / (r[-1][1] - r[0][1]))
-        remaining = max(guesses) if guesses else float("nan")
-        try:
-            running = [labels.get(k, str(k)) + (f" ({100 * fractions[k]:.0f} %)" if k in fractions else "")
-                       for keys in client.run(_executing).values() for k in keys]
-        except Exception:  # noqa: BLE001 -- progress is best effort
-            running = []
-        failed = sum(o.status != "ok" for o in outcomes.values())
-        print(f"[{len(outcomes)}/{total} done, {failed} not ok] elapsed {_fmt(elapsed)}, remaining ~{_fmt(remaining)}"
-              + (f"; running: {', '.join(running)}" if running and pending else ""), file=stream, flush=True)
+                done, pending = wait(list(pending), timeout=poll, return_when="FIRST_COMPLETED")
+            except TimeoutError:            # nothing finished: on to the heartbeat
+                done = set()
+            for fut in done:
+                i = futures[fut]
+                p = points[i]
+                try:
+                    r = fut.result()
+                except BaseException as exc:  # noqa: BLE001 -- e.g. KilledWorker
+                    r = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
+                path = ""
+                if r.get("netcdf"):
+                    target = runs_dir / r["relpath"]
+                    _write_bytes(r["netcdf"], target)
+                    path = str(target)
+                outcomes[i] = Outcome(p.case, p.run.run_id, p.backend, r["status"],
+                                      r.get("message", "") + (f" [{r['traceback']}]" if r.get("traceback") else ""),
+                                      path, False, float(r.get("wall_time_s", float("nan"))), costs.get(i, 0),
+                                      r.get("metrics", {}))
+                done_cost += costs.get(i, 0)
+                o = outcomes[i]
+                print(f"  {p.label}: {o.status}" + (f" ({o.message})" if o.message else "")
+                      + (f", {o.wall_time_s:.0f} s" if o.wall_time_s == o.wall_time_s else ""), file=stream, flush=True)
+            if not done and time.perf_counter() - said < heartbeat:
+                continue
+            said = time.perf_counter()
+            elapsed = said - t0
+            try:   # (worker time, fraction done) of each run in progress, as the workers reported them
+                events = client.get_events(PROGRESS_TOPIC)
+            except Exception:  # noqa: BLE001 -- progress is best effort
+                events = ()
+            reports: dict[str, list] = {}
+            for stamp, msg in events:
+                reports.setdefault(msg["key"], []).append((stamp, msg["fraction"]))
+            fractions = {k: v[-1][1] for k, v in reports.items()}
+            partly = sum(costs.get(futures[f], 0) * fractions.get(str(f.key), 0.0) for f in pending)
+            worked = done_cost + partly
+            # the work left at the matrix's rate so far, but no less than what the slowest running
+            # run needs at its own rate (the last runs of a matrix leave workers idle)
+            # (no estimate before 2 % of the work is done: the start is mostly compilation)
+            guesses = [elapsed * (todo_cost - worked) / worked] if worked > 0.02 * todo_cost else []
+            for f in pending:
+                r = reports.get(str(f.key), [])
+                if len(r) >= 2 and r[-1][1] > r[0][1]:
+                    guesses.append((1.0 - r[-1][1]) * (r[-1][0] - r[0][0]) / (r[-1][1] - r[0][1]))
+            remaining = max(guesses) if guesses else float("nan")
+            try:
+                running = [labels.get(k, str(k)) + (f" ({100 * fractions[k]:.0f} %)" if k in fractions else "")
+                           for keys in client.run(_executing).values() for k in keys]
+            except Exception:  # noqa: BLE001 -- progress is best effort
+                running = []
+            failed = sum(o.status != "ok" for o in outcomes.values())
+            print(f"[{len(outcomes)}/{total} done, {failed} not ok] elapsed {_fmt(elapsed)}, remaining ~{_fmt(remaining)}"
+                  + (f"; running: {', '.join(running)}" if running and pending else ""), file=stream, flush=True)
+    except KeyboardInterrupt:           # a second signal: stop waiting
+        for i in futures.values():
+            if i not in outcomes:
+                outcomes[i] = Outcome(points[i].case, points[i].run.run_id, points[i].backend, "interrupted",
+                                      f"not back when the bench stopped waiting: {STOPPED} twice",
+                                      particle_steps=costs.get(i, 0))
     return [outcomes[i] for i in range(total)]
 
 

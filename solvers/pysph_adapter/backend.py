@@ -13,7 +13,10 @@ environment (``driver.py``), exchanging the scene and the frames through files:
 * ``pysph-wcsph``: the walls' density by continuity and pressure by the equation of state;
   ``hdx`` 1.3, the Wendland quintic kernel, the PEC integrator with its adaptive dt, Tait's
   equation with gamma = 7, c0 = 10 sqrt(2 g D) for a fluid of depth D, Monaghan's artificial
-  viscosity alpha = 0.1;
+  viscosity alpha = 0.1; a run whose adaptive step collapses (the mean of its last 200 steps
+  below 1 % of 0.125 h / c0, option ``dt_collapse``; healthy runs stay above 1.5 times it) is
+  stopped as a ``dt-collapsed`` blow-up with its frames, not left to crawl (the impact at 40
+  once held the matrix 25 minutes at dt = 1e-9 s);
 * ``pysph-sisph`` (Muta, Ramachandran & Negi 2020, arXiv:1908.01762): a pressure Poisson
   equation by relaxed Jacobi to a relative tolerance of 0.05, p = 0 where rho / rho0 < 0.8
   (its free surface), the walls' pressure extrapolated from the fluid with the hydrostatic
@@ -207,7 +210,7 @@ class PySPHBackend(Backend):
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                                     start_new_session=True)
             facts: dict = {}
-            stop = None
+            stop = collapsed = None
             escaped = False
             watch = _DumpWatch(scene, tmp / "out")
             log_tail: list[str] = []
@@ -219,8 +222,13 @@ class PySPHBackend(Backend):
                         if word == "SETUP":
                             facts["solve_start"] = time.perf_counter()
                     elif word == "PROGRESS":
-                        stop = stop_requested(progress, float(rest), scene.end_time, "pysph")
+                        now_t, *dt_words = rest.split()
+                        stop = stop_requested(progress, float(now_t), scene.end_time, "pysph")
                         if stop is not None:
+                            os.killpg(proc.pid, signal.SIGTERM)
+                            break
+                        collapsed = _collapsed(settings, float(now_t), *dt_words)
+                        if collapsed is not None:   # PySPH would go on with ever shorter steps: we stop it
                             os.killpg(proc.pid, signal.SIGTERM)
                             break
                         if watch.broken():   # PySPH does not stop a run whose particles fly off: we do
@@ -280,6 +288,12 @@ class PySPHBackend(Backend):
             raise SimulationBlowUp(f"{self.name}: {count} fluid particles {criterion} at t = {t:.6g} s "
                                    f"(found in its frames{'; the PySPH process stopped there' if escaped else ''})",
                                    partial=out, time=t, criterion=criterion, particles=count)
+        if collapsed is not None:
+            t, mean_dt, floor = collapsed
+            raise SimulationBlowUp(f"{self.name}: its time step collapsed: the mean of its last {MEAN_OVER} steps, "
+                                   f"{mean_dt:.3g} s at t = {t:.6g} s, fell below the floor {floor:.3g} s "
+                                   f"(dt_collapse x 0.125 h / c0); the PySPH process was stopped there",
+                                   partial=out, time=t, criterion="dt-collapsed")
         if proc.returncode != 0:
             sig = -proc.returncode if proc.returncode < 0 else None
             last = float(out.frame_times[-1]) if len(out.frame_times) else 0.0
@@ -343,6 +357,20 @@ class PySPHBackend(Backend):
         return None
 
 
+MEAN_OVER = 200      # the driver's PROGRESS line: the mean dt over this many steps (driver.MEAN_OVER)
+RAMP_STEPS = 50      # the PEC integrator's n_damp: the first steps are ramped up from a short one
+
+
+def _collapsed(settings: dict, t: float, mean_dt: str = "nan", steps: str = "0"):
+    """(t, mean dt, floor) where a PROGRESS line shows the adaptive step collapsed: the mean
+    of its last MEAN_OVER steps below ``settings["dt_floor"]`` once the ramp is over; else None."""
+    floor = float(settings.get("dt_floor", 0.0))
+    mean = float(mean_dt)
+    if floor > 0.0 and int(float(steps)) > RAMP_STEPS + MEAN_OVER and mean < floor:
+        return t, mean, floor
+    return None
+
+
 class PySPHWCSPH(PySPHBackend):
     name = "pysph-wcsph"
     scheme = "wcsph"
@@ -357,17 +385,19 @@ class PySPHWCSPH(PySPHBackend):
         "sound_speed_factor": (10.0, "c0 = this x sqrt(2 |g| D), D the fluid's initial depth along g"),
         "delta_sph": (False, "PySPH's delta-SPH density diffusion (true/false)"),
         "delta": (0.1, "its coefficient"),
+        "dt_collapse": (0.01, "stop the run as dt-collapsed when the mean of its last 200 adaptive steps falls "
+                              "below this x 0.125 h / c0 (healthy runs stay above 1.5 x; 0 = never)"),
         "threads": PySPHBackend.common_options["threads"],
     }
     numbers = (("hdx", 0.5, True), ("alpha", 0.0, False), ("beta", 0.0, False), ("gamma", 1.0, False),
-               ("sound_speed_factor", 1.0, True), ("delta", 0.0, False))
+               ("sound_speed_factor", 1.0, True), ("delta", 0.0, False), ("dt_collapse", 0.0, False))
     flags = ("delta_sph",)
 
     def settings(self, opts, h, speed):
         c0 = float(opts["sound_speed_factor"]) * speed
         return {"alpha": float(opts["alpha"]), "beta": float(opts["beta"]), "gamma": float(opts["gamma"]),
                 "c0": c0, "delta_sph": bool(opts["delta_sph"]), "delta": float(opts["delta"]),
-                "dt": 0.125 * h / c0}
+                "dt": 0.125 * h / c0, "dt_floor": float(opts["dt_collapse"]) * 0.125 * h / c0}
 
     def scheme_info(self, opts, settings, nu):
         return {"sound_speed_m_s": settings["c0"],

@@ -8,8 +8,8 @@ PySPH only.
 velocity, mass, kind: 0 fluid, 1 wall), the fluid's rho0 and nu, gravity, the spacing, the end
 and output times and the scheme's settings (a JSON string, ``scheme`` among them).  PySPH dumps
 a file at every output time into OUTDIR; the backend reads them back.  On stdout: ``PARTICLES
-nf nw``, ``SETUP s`` (PySPH's code generation and compilation), ``PROGRESS t`` now and
-then, ``SOLVE s`` (solver seconds, set-up and code generation
+nf nw``, ``SETUP s`` (PySPH's code generation and compilation), ``PROGRESS t dt n`` now and
+then (the time, the mean step over the last ``MEAN_OVER`` steps, the steps so far), ``SOLVE s`` (solver seconds, set-up and code generation
 excluded) and ``STEPS n`` at the end.  OUTDIR/steps.bin (float64: the number of columns, then
 a row per step, written as the step ends, so that a process that dies keeps them): (t, dt)
 and, for SISPH, the pressure Poisson iterations of the step and -1 where the solve stopped at
@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 OUT = sys.stdout
+MEAN_OVER = 200          # steps in the PROGRESS line's mean dt
 
 
 def say(*words):
@@ -93,15 +94,21 @@ def main(scene_path, outdir):
             else:
                 row = (solver.t, solver.dt)
             self._steps.write(np.array(row, dtype=np.float64).tobytes())   # unbuffered: kept if the process dies
+            self._times.append(solver.t)
+            if len(self._times) > MEAN_OVER + 1:
+                del self._times[0]
             now = time.perf_counter()
             if now - self._shown > 2.0:
                 self._shown = now
-                say("PROGRESS", solver.t)
+                n = len(self._times) - 1
+                mean_dt = (self._times[-1] - self._times[0]) / n if n else float("nan")
+                say("PROGRESS", solver.t, mean_dt, solver.count)
 
     app = Scene(fname="scene", output_dir=outdir)
     columns = 4 if sisph else 2
     os.makedirs(outdir, exist_ok=True)
-    app._shown, app._steps = 0.0, open(f"{outdir}/steps.bin", "ab", buffering=0)
+    app._shown, app._times = 0.0, []
+    app._steps = open(f"{outdir}/steps.bin", "ab", buffering=0)
     app._steps.write(np.array([columns], dtype=np.float64).tobytes())
     t0 = time.perf_counter()
     app.setup(["--quiet"] + (["--openmp"] if cfg["threads"] > 1 else []))   # code generation and compilation

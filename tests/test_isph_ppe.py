@@ -123,7 +123,7 @@ def test_the_compiled_system_is_the_sparse_products(options):
     cache = {}
     k2, b2, sym2, a2 = r._assemble_compiled(vstar, 1.0, wet, cache)
     # K over every list column is composed once a step; each pass merges it onto its unknowns
-    assert "all" in cache and cache["all"][5].shape[0] == fluid.shape[0] + walls.shape[0] + 1
+    assert "all" in cache and cache["all"][3].shape[0] == fluid.shape[0] + walls.shape[0] + 1
     if r.mirrored_dry and not options:
         # the default's run has mirrored dry walls in this system (their columns on fluid unknowns)
         assert np.count_nonzero(a2.unknown_of[fluid.shape[0]:][~wet] >= 0) > 0

@@ -756,8 +756,8 @@ class _Run:
             # system is T' K_all T, T its 0/1 map of columns onto unknowns (a dummy's and a mirrored
             # dry wall's column onto its partner's, known columns left out)
             columns = nf + walls.shape[0]
-            cache["all"] = self._composed(cache, np.arange(columns, dtype=np.int64), columns, vol, rho0)
-        at_ptr, at_idx, at_val, _, _, ka_ptr, ka_idx, ka_val = cache["all"]
+            cache["all"] = self._composed(cache, columns, vol, rho0)
+        at_ptr, at_idx, at_val, ka_ptr, ka_idx, ka_val = cache["all"]
         own_ptr, own_rows = ops.owners(unknown_of, m)
         k_ptr, k_idx, k_val = ops.merged_system(ka_ptr, ka_idx, ka_val, unknown_of, own_ptr, own_rows, m,
                                                 max(1, numba.get_num_threads()))
@@ -799,29 +799,26 @@ class _Run:
         owner = np.concatenate((np.arange(nf), nf + first))[unknown]
         return unknown_of, known, owner, m
 
-    def _composed(self, cache, unknown_of, m, vol, rho0):
-        """The factors of K on the unknowns ``unknown_of`` numbers and K itself: (A' or A_n' in
-        CSR, P, K in CSR), from the step's G (and G'') and Morris rows in ``cache``."""
+    def _composed(self, cache, m, vol, rho0):
+        """K_all over the list's ``m`` columns, each its own unknown, and the transposed factor
+        it was made with: (A' or A_n' in CSR by column, K_all in CSR), from the step's G (and
+        G'') and Morris rows in ``cache``."""
         gi, gj, gxs, gys = cache["gradient"]
-        nocols = np.zeros(unknown_of.shape[0])
-        a_ptr, a_idx, a_val, _ = ops.restrict_columns(gi, gj, np.stack((gxs, gys), axis=1), unknown_of, nocols)
+        a_val = np.stack((gxs, gys), axis=1)
         if self.normal_walls:
             di, dj, dxs, dys = cache["constraint"]
-            d_ptr, d_idx, d_val, _ = ops.restrict_columns(di, dj, np.stack((dxs, dys), axis=1), unknown_of, nocols)
-            at_ptr, at_idx, at_val = ops.transpose(d_ptr, d_idx, d_val, m)
+            at_ptr, at_idx, at_val = ops.transpose(di, dj, np.stack((dxs, dys), axis=1), m)
         else:
-            at_ptr, at_idx, at_val = ops.transpose(a_ptr, a_idx, a_val, m)
-        own_ptr, own_rows = ops.owners(unknown_of, m)
+            at_ptr, at_idx, at_val = ops.transpose(gi, gj, a_val, m)
         weight = self.stabilisation
         if weight > 0.0:
-            li, lj, lw = cache["morris"]
-            l_ptr, l_idx, l_val, _ = ops.restrict_columns(li, lj, lw[:, None], unknown_of, nocols)
+            l_ptr, l_idx, l_val = cache["morris"]
         else:
-            l_ptr, l_idx, l_val = np.zeros(unknown_of.shape[0] + 1, np.int64), np.zeros(0, np.int32), np.zeros((0, 1))
-        k_ptr, k_idx, k_val = ops.compose_system(m, a_ptr, a_idx, a_val, vol / rho0, at_ptr, at_idx, at_val,
-                                                 l_ptr, l_idx, l_val, own_ptr, own_rows, weight, self.composite,
+            l_ptr, l_idx, l_val = np.zeros(m + 1, np.int64), np.zeros(0, np.int32), np.zeros(0)
+        k_ptr, k_idx, k_val = ops.compose_system(m, gi, gj, a_val, vol / rho0, at_ptr, at_idx, at_val,
+                                                 l_ptr, l_idx, l_val, weight, self.composite,
                                                  max(1, numba.get_num_threads()))
-        return at_ptr, at_idx, at_val, own_ptr, own_rows, k_ptr, k_idx, k_val
+        return at_ptr, at_idx, at_val, k_ptr, k_idx, k_val
 
     def _density_source(self, fluid, surf, vol, rho0):
         """V relax (rho / rho0 - 1) / dt on the fluid rows off the surface whose support the

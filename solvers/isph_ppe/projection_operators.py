@@ -432,13 +432,14 @@ def owners(unknown_of, m):
 
 
 @compiled(parallel=True)
-def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr, l_idx, l_val, own_ptr, own_rows,
+def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr, l_idx, l_val,
                    stabilisation, composite, chunks):
-    """K = A' W A + e P' L_u of the notes above in CSR form (Gustavson's row-by-row product):
-    ``a`` the gradient on the unknowns (a row per fluid row, values (gx, gy)), ``at`` its
-    transpose, ``weight`` W's diagonal, ``l`` the Morris rows on the unknowns, ``own`` P (the
-    local rows of each unknown).  ``composite`` False leaves A' W A out (the Morris Laplacian
-    alone).  Rows are split in ``chunks`` parts, each with its own accumulator."""
+    """K_all = A' W A + e L over the list's ``m`` columns, each its own unknown, in CSR form
+    (Gustavson's row-by-row product): ``a`` the gradient (a row per fluid row, values (gx, gy)),
+    ``at`` its transpose (or the constraints' adjoint: ``wall_constraint = "normal"``),
+    ``weight`` W's diagonal, ``l`` the Morris rows (a row per column).  ``composite`` False
+    leaves A' W A out (the Morris Laplacian alone).  A pass's system is T' K_all T
+    (``merged_system``).  Rows are split in ``chunks`` parts, each with its own accumulator."""
     size = np.zeros(m, np.int64)
     per = (m + chunks - 1) // chunks
     for t in prange(chunks):
@@ -454,13 +455,11 @@ def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr
                             mark[c2] = c
                             k += 1
             if stabilisation != 0.0:
-                for o in range(own_ptr[c], own_ptr[c + 1]):
-                    r = own_rows[o]
-                    for e2 in range(l_ptr[r], l_ptr[r + 1]):
-                        c2 = l_idx[e2]
-                        if mark[c2] != c:
-                            mark[c2] = c
-                            k += 1
+                for e2 in range(l_ptr[c], l_ptr[c + 1]):
+                    c2 = l_idx[e2]
+                    if mark[c2] != c:
+                        mark[c2] = c
+                        k += 1
             size[c] = k
     indptr = np.zeros(m + 1, np.int64)
     for c in range(m):
@@ -480,10 +479,8 @@ def compose_system(m, a_ptr, a_idx, a_val, weight, at_ptr, at_idx, at_val, l_ptr
                         q = _accumulate(a_idx[e2], wx * a_val[e2, 0] + wy * a_val[e2, 1], slot, indices, data, q,
                                         indptr[c])
             if stabilisation != 0.0:
-                for o in range(own_ptr[c], own_ptr[c + 1]):
-                    r = own_rows[o]
-                    for e2 in range(l_ptr[r], l_ptr[r + 1]):
-                        q = _accumulate(l_idx[e2], stabilisation * l_val[e2, 0], slot, indices, data, q, indptr[c])
+                for e2 in range(l_ptr[c], l_ptr[c + 1]):
+                    q = _accumulate(l_idx[e2], stabilisation * l_val[e2], slot, indices, data, q, indptr[c])
     return indptr, indices, data
 
 

@@ -320,7 +320,8 @@ def test_a_signalled_bench_keeps_its_runs_frames_and_leaves_no_worker_behind(sig
     """`sphbench bench` on its embedded LocalCluster, signalled mid-run: the run in progress
     stops at its next frame and is written (status interrupted, its frames so far), the
     ledger records it, the exit status is 128 + the signal, and none of the cluster's
-    processes outlives the bench (the default SIGTERM left them running, orphaned)."""
+    processes outlives the bench.  (With the default handlers SIGTERM ended the bench at once,
+    exit -15, and SIGINT with exit 3, the run lost either way: this test failed so.)"""
     import psutil
 
     long_tank = tmp_path / "cases" / "tiny_tank.toml"      # 100 times as long: minutes, if let run

@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .matrix import MatrixPoint, Skipped
+from .runner import StopOnSignal
 
 SCHEDULER_ENV = "SPHBENCH_SCHEDULER"
 LEDGER = "last_bench.json"          # under runs_dir: what the last `sphbench bench` ran and how it went
@@ -270,34 +271,13 @@ def _reused(point: MatrixPoint, path: Path, cost: int) -> Outcome:
                        {m: float(ds[m]) for m in metric_names(ds)})
 
 
-class StopBench:
+class StopBench(StopOnSignal):
     """While the bench waits for its runs (the main thread), SIGINT and SIGTERM ask it to
     stop: every run in progress stops at its next progress call and keeps its frames (status
     ``interrupted``), the queued ones do not start, the ledger is written and the embedded
-    cluster's worker processes are shut down (the default SIGTERM would leave them running,
-    orphaned).  A second signal stops waiting at once; the runs not back are recorded as
-    interrupted."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self._old: dict = {}
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc):
-        import signal
-
-        for sig, old in self._old.items():
-            signal.signal(sig, old)
-        self._old.clear()
-        return False
+    cluster is shut down in order (the default SIGTERM ended the bench at once: the runs in
+    progress lost, no ledger).  A second signal stops waiting at once; the runs not back are recorded as
+    interrupted.  (A run's own :class:`~sphbench.runner.StopOnSignal`, with the bench's messages.)"""
 
     def _handle(self, signum, frame):
         import signal

@@ -340,53 +340,15 @@ def nearest_fluid(pos, kind, rows, start, index, distance, particle):
 # The system on its unknowns, compiled (``backend._Run._assemble_compiled``): the operators
 # above are over the list's fluid and wall columns (``local``); a step's unknowns are a subset
 # of them, with every other pressure known (the surface rows' Dirichlet values, a dummy wall's
-# p = p_partner + offset: ``unknown_of`` maps a local column to its unknown, or -1, and
-# ``known`` is the known part of every column).  Then
+# p = p_partner + offset: ``unknown_of`` maps a local column to its unknown, or -1).  Once a
+# step, over every column (each its own unknown, ``compose_system``):
 #
-#     A = G on the unknowns (its known part g_k moved to the right-hand side),
-#     K = A' W A + e P' L_u,  W = diag(V / rho0),
+#     K_all = G' W G + e L,  W = diag(V / rho0);
 #
-# L_u the Morris rows with their columns on the unknowns and P' the sum of the rows that one
-# unknown carries (a first-layer wall and its dummies), the same K as the sparse products
-# T' G' W G T and T' L T of ``backend._Run._assemble`` (a test compares them).
-
-@compiled()
-def restrict_columns(indptr, indices, data, unknown_of, known):
-    """The columns of a CSR matrix (``data`` (nnz, k): k values an entry) on the unknowns,
-    the entries of one row that fall on the same unknown summed; and each row's product with
-    the known pressures, (rows, k).  Returns (indptr, indices, data, known_product)."""
-    n = indptr.shape[0] - 1
-    kk = data.shape[1]
-    out_ptr = np.zeros(n + 1, np.int64)
-    out_idx = np.empty(indices.shape[0], np.int32)
-    out = np.zeros((indices.shape[0], kk))
-    kprod = np.zeros((n, kk))
-    q = 0
-    for a in range(n):
-        first = q
-        for e in range(indptr[a], indptr[a + 1]):
-            c = indices[e]
-            kn = known[c]
-            if kn != 0.0:
-                for s in range(kk):
-                    kprod[a, s] += data[e, s] * kn
-            u = unknown_of[c]
-            if u < 0:
-                continue
-            at = -1
-            for f in range(first, q):
-                if out_idx[f] == u:
-                    at = f
-                    break
-            if at < 0:
-                at = q
-                out_idx[q] = u
-                q += 1
-            for s in range(kk):
-                out[at, s] += data[e, s]
-        out_ptr[a + 1] = q
-    return out_ptr, out_idx[:q].copy(), out[:q].copy(), kprod
-
+# each pass of the wet/dry split then takes K = T' K_all T (``merged_system``), T the 0/1 map
+# of the columns onto its unknowns (a first-layer wall and its dummies summed, known columns
+# left out), the same K as the sparse products T' G' W G T and T' L T of
+# ``backend._Run._assemble`` (a test compares them).
 
 @compiled()
 def transpose(indptr, indices, data, ncols):

@@ -315,13 +315,17 @@ def test_a_worker_killed_mid_run_loses_nothing_else(case_files, tmp_path):
         _stop(procs)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
-def test_a_signalled_bench_keeps_its_runs_frames_and_leaves_no_worker_behind(signum, case_files, tmp_path):
-    """`sphbench bench` on its embedded LocalCluster, signalled mid-run: the run in progress
-    stops at its next frame and is written (status interrupted, its frames so far), the
-    ledger records it, the exit status is 128 + the signal, and none of the cluster's
-    processes outlives the bench.  (With the default handlers SIGTERM ended the bench at once,
-    exit -15, and SIGINT with exit 3, the run lost either way: this test failed so.)"""
+@pytest.mark.parametrize("signum, to_group", [(signal.SIGTERM, False), (signal.SIGINT, False),
+                                              (signal.SIGINT, True), (signal.SIGTERM, True)])
+def test_a_signalled_bench_keeps_its_runs_frames_and_leaves_no_worker_behind(signum, to_group, case_files,
+                                                                              tmp_path):
+    """`sphbench bench` on its embedded LocalCluster, signalled mid-run (the bench's process
+    alone, or its whole process group as Ctrl-C in a terminal does, which reaches the worker
+    processes too): the run in progress stops at its next frame and is written (status
+    interrupted, its frames so far), the ledger records it, the exit status is 128 + the
+    signal, and none of the cluster's processes outlives the bench.  (With the default
+    handlers SIGTERM ended the bench at once, exit -15, and SIGINT with exit 3, the run lost
+    either way; a signal to the group ended the worker with its run: this test failed so.)"""
     import psutil
 
     long_tank = tmp_path / "cases" / "tiny_tank.toml"      # 100 times as long: minutes, if let run
@@ -333,7 +337,7 @@ def test_a_signalled_bench_keeps_its_runs_frames_and_leaves_no_worker_behind(sig
         [sys.executable, "-c", "import sys; from sphbench import cli; sys.exit(cli.main(sys.argv[1:]))",
          "bench", "--cases", str(long_tank), "--backends", "isph-numba", "--workers", "1", "--numba-threads", "1",
          "--runs-dir", str(runs), "--reports-dir", str(tmp_path / "reports"), "--force"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         lines = []
         for line in bench.stdout:                          # the cluster is up and the run submitted
@@ -342,8 +346,13 @@ def test_a_signalled_bench_keeps_its_runs_frames_and_leaves_no_worker_behind(sig
                 break
         family = psutil.Process(bench.pid).children(recursive=True)
         assert family, "".join(lines)                      # the cluster's processes
-        time.sleep(8.0)                                    # into the run (compiled code loaded, stepping)
-        bench.send_signal(signum)
+        deadline = time.time() + 180                       # into the run: its compiled code loaded, stepping
+        while time.time() < deadline and max(sum(q.cpu_times()[:2]) for q in family) < 6.0:
+            time.sleep(0.5)
+        if to_group:
+            os.killpg(bench.pid, signum)
+        else:
+            bench.send_signal(signum)
         out, _ = bench.communicate(timeout=120)
     finally:
         if bench.poll() is None:
@@ -660,3 +669,13 @@ def test_a_signed_error_gated_from_both_sides_regresses_away_from_zero():
     assert gates._worsening("away", -0.010, -0.001) < 0
     assert gates._worsening("up", 0.002, -0.007) < 0        # what a one-sided reading said
     assert gates._worsening("down", -8.6, -9.0) > 0
+
+
+@pytest.mark.parametrize("status, reusable", [("ok", True), ("blew-up", True), ("incomplete", False),
+                                              ("interrupted", False)])
+def test_an_interrupted_result_is_not_reused_by_the_next_bench(status, reusable, tmp_path):
+    from sphbench.distributed_runs import is_complete
+
+    path = tmp_path / "r.nc"
+    xr.Dataset({"x": ("time", [0.0, 1.0])}, attrs={"status": status}).to_netcdf(path)
+    assert is_complete(path) is reusable

@@ -83,19 +83,63 @@ def _progress_events(stop_event: str | None = None, every: float = 5.0, poll: fl
         if now - last[0] >= every and end > 0:
             last[0] = now
             worker.log_event(PROGRESS_TOPIC, {"key": str(key), "fraction": min(t / end, 1.0)})
-        if stop is not None and now - last[1] >= poll:
+        asked = SIGNALLED["signum"] is not None      # this worker process had the signal too
+        if not asked and stop is not None and now - last[1] >= poll:
             last[1] = now
-            if stop.is_set():
-                from sphbench.solvers.interface import RunInterrupted
+            asked = stop.is_set()
+        if asked:
+            from sphbench.solvers.interface import RunInterrupted
 
-                raise RunInterrupted(f"interrupted at t = {t:.6g} s: {STOPPED}", time=t)
+            raise RunInterrupted(f"interrupted at t = {t:.6g} s: {STOPPED}", time=t)
     return report
+
+
+def _worker_plugin():
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class StopRunsOnSignal(_StopRunsOnSignal, WorkerPlugin):    # (distributed imported only here)
+        pass
+
+    return StopRunsOnSignal()
 
 
 def _stop_was_asked(stop_event: str | None) -> bool:
     from distributed import Event
 
-    return bool(stop_event) and Event(stop_event).is_set()
+    return SIGNALLED["signum"] is not None or (bool(stop_event) and Event(stop_event).is_set())
+
+
+SIGNALLED: dict = {"signum": None}     # in a worker process of the embedded cluster: the signal it had
+
+
+class _StopRunsOnSignal:
+    """A worker plugin of the embedded cluster: its worker processes share the bench's process
+    group, so that Ctrl-C in a terminal (or a SIGTERM to the group) reaches them too, and
+    Python's default handlers would end them with their runs.  Here the first SIGINT or
+    SIGTERM only asks the worker's run to stop at its next progress call, as the bench's event
+    does (the run keeps its frames and is sent back); a second ends the process as before."""
+
+    name = "sphbench-stop-runs-on-signal"
+
+    def setup(self, worker):
+        import signal
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            return                                    # (signals are the main thread's alone)
+
+        def handle(signum, frame):
+            if SIGNALLED["signum"] is not None:       # the second: end the process, as before
+                signal.signal(signum, signal.SIG_DFL)
+                os.kill(os.getpid(), signum)
+                return
+            SIGNALLED["signum"] = signum
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, handle)
+
+    def teardown(self, worker):
+        pass
 
 
 def run_point(run, backend: str, numba_threads: int | None = None, stop_event: str | None = None) -> dict:
@@ -205,6 +249,7 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
                                    worker_dashboard_address=None, local_directory=scratch, silence_logs=40,
                                    env={"NUMBA_NUM_THREADS": str(numba_threads)})
         with cluster, Client(cluster) as client:
+            client.register_plugin(_worker_plugin())
             yield client, (f"embedded LocalCluster: {workers} worker process(es) x 1 task, "
                            f"{numba_threads} numba thread(s) each"), numba_threads
 
@@ -271,6 +316,23 @@ def _reused(point: MatrixPoint, path: Path, cost: int) -> Outcome:
                        {m: float(ds[m]) for m in metric_names(ds)})
 
 
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back (delivered after the block) in the main thread."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+
+
 class StopBench(StopOnSignal):
     """While the bench waits for its runs (the main thread), SIGINT and SIGTERM ask it to
     stop: every run in progress stops at its next progress call and keeps its frames (status
@@ -282,7 +344,8 @@ class StopBench(StopOnSignal):
     def _handle(self, signum, frame):
         import signal
 
-        if self.signum is not None:           # the second one: stop waiting now
+        if self.signum is not None:           # the second one: stop waiting now (a third: Python's own)
+            self.__exit__()
             raise KeyboardInterrupt
         self.signum = signum
         print(f"sphbench: {signal.Signals(signum).name}: stopping the runs in progress at their next frame, "
@@ -318,6 +381,11 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
     # too: the scheduler hands the first tasks to idle workers as they arrive (up to two per
     # one-thread worker), before a later, costlier submission's priority is seen.
     stop_event = f"sphbench-stop-{os.getpid()}-{time.time_ns()}"
+    if stop is not None and stop.signum is not None:      # stopped before anything was submitted
+        for i, _ in to_run:
+            outcomes[i] = Outcome(points[i].case, points[i].run.run_id, points[i].backend, "interrupted",
+                                  f"not started: {STOPPED}", particle_steps=costs.get(i, 0))
+        to_run = []
     for i, path in sorted(to_run, key=lambda item: -costs[item[0]]):
         p = points[i]
         key = f"sphbench-{p.label}-{path.stem.rsplit('-', 1)[-1]}-{time.time_ns()}"
@@ -346,13 +414,20 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
                 p = points[i]
                 try:
                     r = fut.result()
+                except KeyboardInterrupt:     # a second signal while the result came in
+                    raise
                 except BaseException as exc:  # noqa: BLE001 -- e.g. KilledWorker
                     r = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
                 path = ""
                 if r.get("netcdf"):
                     target = runs_dir / r["relpath"]
-                    _write_bytes(r["netcdf"], target)
-                    path = str(target)
+                    if r["status"] == "interrupted" and target.exists() and is_complete(target):
+                        # (--force: the partial frames do not replace the complete result of the point)
+                        r["message"] = r.get("message", "") + f"; its frames not kept: {target} is complete"
+                    else:
+                        with _signals_held():         # a result that came back is written whole
+                            _write_bytes(r["netcdf"], target)
+                        path = str(target)
                 outcomes[i] = Outcome(p.case, p.run.run_id, p.backend, r["status"],
                                       r.get("message", "") + (f" [{r['traceback']}]" if r.get("traceback") else ""),
                                       path, False, float(r.get("wall_time_s", float("nan"))), costs.get(i, 0),
@@ -393,6 +468,11 @@ def execute(points: list[MatrixPoint], client, runs_dir: Path, force: bool = Fal
             print(f"[{len(outcomes)}/{total} done, {failed} not ok] elapsed {_fmt(elapsed)}, remaining ~{_fmt(remaining)}"
                   + (f"; running: {', '.join(running)}" if running and pending else ""), file=stream, flush=True)
     except KeyboardInterrupt:           # a second signal: stop waiting
+        try:   # the runs abandoned must not go on (on an existing cluster nothing else ends them)
+            Event(stop_event, client=client).set()
+            client.cancel(list(futures))
+        except Exception:  # noqa: BLE001 -- best effort: the cluster may be going down
+            pass
         for i in futures.values():
             if i not in outcomes:
                 outcomes[i] = Outcome(points[i].case, points[i].run.run_id, points[i].backend, "interrupted",

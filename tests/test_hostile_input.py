@@ -175,3 +175,36 @@ def test_thousands_of_parameters_in_reverse_order_resolve_at_once(tmp_path):
     run = load_case(str(path)).runs({"resolution": 20})[0]
     assert time.perf_counter() - t0 < 2.0
     assert run.parameters["p0"] == n + 1
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["bench", "--workers", "-1", "--cases", "hydrostatic", "--no-report"], "argument --workers: must be > 0"),       # hung, counting -1 workers
+    (["bench", "--workers", "0", "--cases", "hydrostatic", "--no-report"], "argument --workers: must be > 0"),        # ran on the default silently
+    (["bench", "--numba-threads", "-2", "--cases", "hydrostatic", "--no-report"], "argument --numba-threads: must be > 0"),   # a traceback
+    (["compile", "--processes", "0"], "argument --processes: must be > 0"),
+    (["perf", "--repeats", "0"], "argument --repeats: must be > 0"),         # an IndexError
+    (["perf", "--max-fluid", "-5"], "argument --max-fluid: must be > 0"),
+    (["bench", "--scheduler", "bogus", "--cases", "hydrostatic", "--no-report"], "--scheduler"),
+    (["perf", "--quick", "--against", "no-such-revision-here"], "--against no-such-revision-here"),
+])
+def test_a_bad_command_line_value_is_refused_in_one_line(argv, said, tmp_path, capsys):
+    """Values a probe of the command line found passing, hanging or raising (stop 32)."""
+    from sphbench import cli
+
+    try:
+        code = cli.main(argv + (["--runs-dir", str(tmp_path / "runs")] if argv[0] == "bench" else []))
+    except SystemExit as exc:             # argparse's refusal
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_INPUT, err
+    assert said in err and "Traceback" not in err
+    assert len([line for line in err.splitlines() if "error" in line]) == 1, err
+
+
+def test_a_case_report_of_a_case_with_no_results_names_the_folder_it_looked_in(tmp_path, capsys):
+    from sphbench import cli
+
+    runs, reports = tmp_path / "runs", tmp_path / "reports"
+    assert cli.main(["report", "hydrostatic", "--runs-dir", str(runs), "--reports-dir", str(reports)]) == cli.EXIT_INPUT
+    assert str(runs) in capsys.readouterr().err          # (it looked under reports/runs, whatever was given)
+    assert not (reports / "hydrostatic").exists()        # (and left an empty folder there)

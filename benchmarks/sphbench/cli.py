@@ -144,6 +144,20 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def _positive(kind):
+    """An argparse type: a number of ``kind`` > 0 (a count of workers, threads, repeats)."""
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a {'whole ' if kind is int else ''}number > 0, got {text!r}")
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+        return value
+    parse.__name__ = kind.__name__
+    return parse
+
+
 def cmd_report(args) -> int:
     from .distributed_runs import read_ledger
     from .report import write_case_report, write_report
@@ -153,7 +167,7 @@ def cmd_report(args) -> int:
         runs_dir = Path(args.runs_dir) if args.runs_dir else RUNS_DIR
         print(f"report: {write_report(None, runs_dir, args.reports_dir, read_ledger(runs_dir))}")
     for name in args.case:
-        out = write_case_report(name)
+        out = write_case_report(name, Path(args.runs_dir) if args.runs_dir else RUNS_DIR, args.reports_dir)
         print(f"{name}: report in {out}")
     return 0
 
@@ -244,9 +258,17 @@ def cmd_gate(args) -> int:
 
 
 def cmd_perf(args) -> int:
+    import subprocess
+
     from .perf import run_perf
 
-    run_perf(quick=args.quick, repeats=args.repeats, against=args.against, max_fluid=args.max_fluid)
+    try:
+        run_perf(quick=args.quick, repeats=args.repeats, against=args.against, max_fluid=args.max_fluid)
+    except subprocess.CalledProcessError as exc:     # e.g. --against a revision git does not know
+        said = (exc.stderr or "").strip().splitlines()
+        print(f"sphbench: error: --against {args.against}: `{' '.join(map(str, exc.cmd))}` failed"
+              + (f": {said[-1]}" if said else ""), file=sys.stderr)
+        return EXIT_INPUT
     print("written: reports/perf/perf.md, perf.json; history: reports/perf/history.csv")
     return 0
 
@@ -334,8 +356,8 @@ def main(argv: list[str] | None = None) -> int:
         if name == "bench":
             b.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                            help="an existing Dask scheduler (default $SPHBENCH_SCHEDULER, else an embedded LocalCluster)")
-            b.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
-            b.add_argument("--numba-threads", type=int, default=None,
+            b.add_argument("--workers", type=_positive(int), default=None, help="LocalCluster worker processes (default: cores)")
+            b.add_argument("--numba-threads", type=_positive(int), default=None,
                            help="numba threads per LocalCluster worker (default: cores / workers)")
             b.add_argument("--force", action="store_true", help="run again even if the result exists")
             b.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -352,10 +374,10 @@ def main(argv: list[str] | None = None) -> int:
             b.set_defaults(func=cmd_gate)
     pf = sub.add_parser("perf", help="the performance benchmark (reports/perf/perf.md)")
     pf.add_argument("--quick", action="store_true", help="the smaller set: no 1e6-particle tank, no full cases")
-    pf.add_argument("--repeats", type=int, default=3, help="runs of each measurement, the median reported (default 3)")
+    pf.add_argument("--repeats", type=_positive(int), default=3, help="runs of each measurement, the median reported (default 3)")
     pf.add_argument("--against", default=None, metavar="REV",
                     help="also measure this git revision, alternating with the checkout, and print the ratios")
-    pf.add_argument("--max-fluid", type=float, default=1e6,
+    pf.add_argument("--max-fluid", type=_positive(float), default=1e6,
                     help="the largest scaling tank, in fluid particles (default 1e6)")
     pf.set_defaults(func=cmd_perf)
     st = sub.add_parser("stability", help="the time-step sweeps of the cases that declare them (reports/stability)")
@@ -365,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     st.add_argument("--reports-dir", default=None, help="where the study's report goes (default reports/stability)")
     st.set_defaults(func=cmd_stability)
     cc = sub.add_parser("compile", help="fill numba's cache for every case (one process per loop family)")
-    cc.add_argument("--processes", type=int, default=None, help="processes (default: the cores)")
+    cc.add_argument("--processes", type=_positive(int), default=None, help="processes (default: the cores)")
     cc.set_defaults(func=cmd_compile)
     ex = sub.add_parser("export", help="a result's frames as ParaView files (VTU series with a .pvd index, or XDMF)")
     ex.add_argument("result", help="a result file (.nc), e.g. one under reports/runs/")

@@ -228,7 +228,14 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None, num
 
     address = scheduler or os.environ.get(SCHEDULER_ENV, "")
     if address:
-        with Client(address, timeout="30s") as client:
+        from .errors import CaseError
+
+        try:
+            client = Client(address, timeout="30s")
+        except (ValueError, OSError, TimeoutError) as exc:
+            raise CaseError(f"--scheduler / ${SCHEDULER_ENV} {address!r}: no Dask scheduler reached there "
+                            f"({type(exc).__name__}: {exc}); give tcp://HOST:PORT of a running one") from None
+        with client:
             n = len(client.scheduler_info(n_workers=-1).get("workers", {}))
             yield client, f"existing cluster at {address} ({n} workers)", None
         return

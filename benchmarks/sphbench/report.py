@@ -181,10 +181,10 @@ def case_figures(case, results: list[xr.Dataset], rows: list[dict], out_dir: Pat
 
 def write_case_report(case_name: str, runs_dir: Path = RUNS_DIR, out_dir: Path | None = None) -> Path:
     out = (out_dir or REPORTS) / case_name
-    out.mkdir(parents=True, exist_ok=True)
     results = latest_results(case_name, runs_dir)
     if not results:
         raise FileNotFoundError(f"no results for case '{case_name}' under {runs_dir}; run `sphbench run {case_name} --all` first")
+    out.mkdir(parents=True, exist_ok=True)
     rows = summary_rows(results)
     df = pd.DataFrame(rows).drop(columns=["label", "line", "path"])
     df.to_csv(out / "summary.csv", index=False)

@@ -94,15 +94,6 @@ def _progress_events(stop_event: str | None = None, every: float = 5.0, poll: fl
     return report
 
 
-def _worker_plugin():
-    from distributed.diagnostics.plugin import WorkerPlugin
-
-    class StopRunsOnSignal(_StopRunsOnSignal, WorkerPlugin):    # (distributed imported only here)
-        pass
-
-    return StopRunsOnSignal()
-
-
 def _stop_was_asked(stop_event: str | None) -> bool:
     from distributed import Event
 
@@ -138,8 +129,14 @@ class _StopRunsOnSignal:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, handle)
 
-    def teardown(self, worker):
+
+def _worker_plugin():
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class StopRunsOnSignal(_StopRunsOnSignal, WorkerPlugin):    # (distributed imported only here)
         pass
+
+    return StopRunsOnSignal()
 
 
 def run_point(run, backend: str, numba_threads: int | None = None, stop_event: str | None = None) -> dict:
